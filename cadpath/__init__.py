@@ -1,0 +1,59 @@
+"""cadpath: robot paths from CAD, discretized, oriented, checked and exported.
+
+The geometry follows Mendes, Neto, Pires and Loureiro, "Discretization and fitting of nominal data
+for autonomous robots"; equation numbers in docstrings are that paper's. Units are SI (m, rad, s,
+N), poses are 4x4 ``T_a_b`` matrices and quaternions are ``wxyz``.
+"""
+
+from cadpath.errors import CadpathError, GeometryError
+from cadpath.path import (
+    TOOL_DOWN,
+    ArcSegment,
+    Circle,
+    DeviationProfile,
+    LinearSegment,
+    NagataSegment,
+    Path,
+    Segment,
+    Targets,
+    circle_deviation,
+    circle_from_points,
+    discretize_arc,
+    discretize_linear,
+    discretize_nagata,
+    discretize_nagata_normals,
+    frame_from_points,
+    invert_pose,
+    nagata_coefficient,
+    radial_deviation,
+    slerp,
+    transform_points,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "TOOL_DOWN",
+    "ArcSegment",
+    "CadpathError",
+    "Circle",
+    "DeviationProfile",
+    "GeometryError",
+    "LinearSegment",
+    "NagataSegment",
+    "Path",
+    "Segment",
+    "Targets",
+    "circle_deviation",
+    "circle_from_points",
+    "discretize_arc",
+    "discretize_linear",
+    "discretize_nagata",
+    "discretize_nagata_normals",
+    "frame_from_points",
+    "invert_pose",
+    "nagata_coefficient",
+    "radial_deviation",
+    "slerp",
+    "transform_points",
+]

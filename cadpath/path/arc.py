@@ -1,0 +1,85 @@
+"""Circular discretization: eqs 6-10 of the paper (section 3.2), for any sweep below 360 degrees.
+
+Eq. 7 measures the swept angle with an arccos, which cannot exceed 180 degrees. Here the angle is
+measured in the arc's local frame (x towards P1, z the plane normal so that P1 -> P2 -> P3 turns
+counter-clockwise) with atan2, so an arc from P1 through P2 to P3 may sweep up to, not including,
+360 degrees.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from cadpath.checks import FloatArray, as_point, check_spacing, check_step
+from cadpath.path.circle import Circle, circle_from_points
+from cadpath.path.spacing import positions
+
+
+class ArcGeometry(NamedTuple):
+    """The local frame and angles of an arc through three points."""
+
+    circle: Circle
+    x: FloatArray
+    """Unit vector from the centre towards P1, shape (3,)."""
+    y: FloatArray
+    """normal x x, shape (3,)."""
+    angle_p2: float
+    """Angle of P2 from P1 about the normal [rad], in (0, sweep)."""
+    sweep: float
+    """Angle of P3 from P1 about the normal [rad], in (0, 2 pi)."""
+
+
+def arc_geometry(p1: FloatArray, p2: FloatArray, p3: FloatArray) -> ArcGeometry:
+    """Local frame and angles (the corrected eq. 7) of the arc P1 -> P2 -> P3."""
+    circle = circle_from_points(p1, p2, p3)
+    x = (p1 - circle.centre) / np.linalg.norm(p1 - circle.centre)
+    y = np.cross(circle.normal, x)
+
+    def angle(p: FloatArray) -> float:
+        v = p - circle.centre
+        return float(np.arctan2(v @ y, v @ x) % (2.0 * np.pi))
+
+    return ArcGeometry(circle, x, y, angle(p2), angle(p3))
+
+
+def arc_positions(
+    p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float, spacing: str
+) -> tuple[FloatArray, FloatArray, ArcGeometry]:
+    """Targets on the arc and their arc lengths (validated inputs).
+
+    Returns:
+        ``(points (N, 3) [m], s (N,) [m], geometry)``.
+    """
+    geo = arc_geometry(p1, p2, p3)
+    r = geo.circle.radius
+    length = r * geo.sweep
+    s = positions(length, step, spacing, f"an arc of {length:.6g} m at step {step:.6g} m")
+    phi = s / r  # eq. 8-10: theta_inc * i
+    points = geo.circle.centre + r * (np.cos(phi)[:, None] * geo.x + np.sin(phi)[:, None] * geo.y)
+    points[0], points[-1] = p1, p3
+    return points, s, geo
+
+
+def discretize_arc(p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "paper") -> FloatArray:
+    """Targets on the circular arc from ``p1`` through ``p2`` to ``p3`` (eqs 6-10).
+
+    In the arc's local frame (origin P0, x towards P1), eq. 10 places target i at angle
+    ``i * theta_inc`` with ``theta_inc = k / r`` (eq. 8); with ``spacing="paper"`` the last step
+    may be shorter (a remainder below 1e-6 k is merged), with ``"uniform"`` all arc steps are equal
+    and no longer than k. ``step`` is measured along the arc.
+
+    Args:
+        p1, p2, p3: start, intermediate and end points, shape (3,) [m].
+        step: arc length k between targets [m], > 0.
+        spacing: "paper" or "uniform".
+
+    Returns:
+        Target positions, shape (N, 3) [m]; first exactly ``p1``, last exactly ``p3``.
+
+    Raises:
+        GeometryError: coincident or collinear points, bad step or spacing.
+    """
+    a, b, c = as_point(p1, "P1"), as_point(p2, "P2"), as_point(p3, "P3")
+    return arc_positions(a, b, c, check_step(step), check_spacing(spacing))[0]

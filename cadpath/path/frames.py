@@ -1,0 +1,93 @@
+"""Work frames from three points and rigid transforms: eqs 1-3 of the paper (section 2.2).
+
+Poses are 4x4 homogeneous float64 matrices; ``T_a_b`` is the pose of frame b in frame a, so
+``p_a = T_a_b @ p_b``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from cadpath import tolerances as tol
+from cadpath.checks import FloatArray, _show, as_array, as_point, distinct
+from cadpath.errors import GeometryError
+
+
+def frame_from_points(a: Any, b: Any, c: Any) -> FloatArray:
+    """Pose of the frame defined by three points, eq. 1.
+
+    A is the origin, B lies on the +x axis and C in the +xOy half-plane (y > 0)::
+
+        x = AB / |AB|,   z = (AB x AC) / |AB x AC|,   y = z x x
+
+    Args:
+        a, b, c: points, shape (3,), in the parent frame L [m].
+
+    Returns:
+        ``T_L_M``, shape (4, 4): the new frame M expressed in L.
+
+    Raises:
+        GeometryError: coincident points (|AB| or |AC| below 1e-9 m) or collinear points.
+    """
+    pa, pb, pc = as_point(a, "A"), as_point(b, "B"), as_point(c, "C")
+    ab_len = distinct(pa, pb, "A and B (origin and +x point)")
+    ac_len = distinct(pa, pc, "A and C (origin and xOy point)")
+    ab, ac = pb - pa, pc - pa
+    e = np.cross(ab, ac)
+    e_len = float(np.linalg.norm(e))
+    if e_len <= tol.COLLINEAR * ab_len * ac_len:
+        raise GeometryError(
+            f"C {_show(pc)} lies on the x axis through A {_show(pa)} and B {_show(pb)}; "
+            "C must be off that line, on the +y side of the new frame"
+        )
+    x = ab / ab_len
+    z = e / e_len
+    y = np.cross(z, x)
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3] = x, y, z, pa
+    return pose
+
+
+def _as_poses(value: Any, name: str) -> tuple[FloatArray, bool]:
+    arr = np.asarray(value, dtype=np.float64) if isinstance(value, (list, tuple, np.ndarray)) else value
+    single = isinstance(arr, np.ndarray) and arr.ndim == 2
+    poses = as_array(arr, name, (4, 4)) if single else as_array(arr, name, (None, 4, 4))
+    return (poses[None] if single else poses), single
+
+
+def invert_pose(pose: Any) -> FloatArray:
+    """Inverse of a rigid pose, eq. 2: ``[R^T, -R^T p; 0, 1]``.
+
+    Args:
+        pose: ``T_a_b``, shape (4, 4) or (N, 4, 4).
+
+    Returns:
+        ``T_b_a`` with the same shape.
+    """
+    poses, single = _as_poses(pose, "pose")
+    rot_t = np.swapaxes(poses[:, :3, :3], 1, 2)
+    out = np.zeros_like(poses)
+    out[:, :3, :3] = rot_t
+    out[:, :3, 3] = -np.einsum("nij,nj->ni", rot_t, poses[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out[0] if single else out
+
+
+def transform_points(pose: Any, points: Any) -> FloatArray:
+    """Apply a pose to points, eq. 3: ``p_a = T_a_b @ p_b``.
+
+    Args:
+        pose: ``T_a_b``, shape (4, 4).
+        points: ``p_b``, shape (N, 3) or (3,) [m].
+
+    Returns:
+        ``p_a`` with the shape of ``points`` [m].
+    """
+    t = as_array(pose, "pose", (4, 4))
+    pts = np.asarray(points, dtype=np.float64)
+    single = pts.ndim == 1
+    p = as_array(pts[None] if single else pts, "points", (None, 3))
+    out = p @ t[:3, :3].T + t[:3, 3]
+    return out[0] if single else out

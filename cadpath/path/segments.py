@@ -1,0 +1,154 @@
+"""Path segments: linear (eqs 4-5), circular (eqs 6-10) and Nagata (eqs 11-20) with key orientations.
+
+A segment holds its key points in the world frame [m], one ``wxyz`` tool orientation per key point
+(or a single one for the whole segment), the step k [m] and the spacing mode. ``sample()`` gives
+the target positions with their arc lengths and the arc lengths of the key points, from which the
+path interpolates the orientation (eqs 21-22).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from cadpath.checks import FloatArray, as_array, as_unit_vector, check_spacing, check_step
+from cadpath.errors import GeometryError
+from cadpath.path.arc import arc_positions
+from cadpath.path.linear import linear_positions
+from cadpath.path.nagata import nagata_positions, normals_positions
+from cadpath.path.orientation import as_quaternions
+
+#: Tool pointing straight down (tool z = world -z): a half turn about x.
+TOOL_DOWN = (0.0, 1.0, 0.0, 0.0)
+
+
+def _frozen(arr: FloatArray) -> FloatArray:
+    arr = np.array(arr, dtype=np.float64)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Sample:
+    """Targets of one segment before orientation."""
+
+    positions: FloatArray
+    """Shape (N, 3) [m]."""
+    s: FloatArray
+    """Arc length of each target from the segment start, shape (N,) [m]."""
+    key_s: FloatArray
+    """Arc length of each key point (first 0, last the segment length), shape (K,) [m]."""
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """Common part of every segment kind; use the subclasses."""
+
+    points: Any
+    """Key points, shape (K, 3), world frame [m]."""
+    orientations: Any = TOOL_DOWN
+    """Tool orientation ``wxyz`` at each key point, shape (K, 4), or one for all, shape (4,) or (1, 4)."""
+    step: Any = 0.005
+    """Distance k between targets [m]."""
+    spacing: str = "paper"
+    """"paper" (the paper's rule) or "uniform" (equal steps no longer than k)."""
+
+    kind: ClassVar[str] = ""
+    n_points: ClassVar[tuple[int, ...]] = ()
+
+    def __post_init__(self) -> None:
+        k = len(np.asarray(self.points, dtype=object)) if isinstance(self.points, (list, tuple, np.ndarray)) else -1
+        if k not in self.n_points:
+            allowed = " or ".join(str(n) for n in self.n_points)
+            raise GeometryError(
+                f"a {self.kind} segment takes {allowed} key points, got {k if k >= 0 else repr(self.points)}"
+            )
+        object.__setattr__(self, "points", _frozen(as_array(self.points, f"{self.kind} points", (k, 3))))
+        q = as_quaternions(self.orientations, f"{self.kind} orientations")
+        if len(q) not in (1, k):
+            raise GeometryError(f"a {self.kind} segment with {k} key points takes 1 or {k} orientations, got {len(q)}")
+        object.__setattr__(self, "orientations", _frozen(np.repeat(q, k, axis=0) if len(q) == 1 else q))
+        object.__setattr__(self, "step", check_step(self.step))
+        object.__setattr__(self, "spacing", check_spacing(self.spacing))
+
+    @property
+    def start(self) -> FloatArray:
+        """First key point, shape (3,) [m]."""
+        return self.points[0]
+
+    @property
+    def end(self) -> FloatArray:
+        """Last key point, shape (3,) [m]."""
+        return self.points[-1]
+
+    def sample(self) -> Sample:
+        """Target positions and arc lengths of this segment."""
+        raise NotImplementedError
+
+    def positions(self) -> FloatArray:
+        """Target positions, shape (N, 3) [m]."""
+        return self.sample().positions
+
+
+@dataclass(frozen=True, eq=False)
+class LinearSegment(Segment):
+    """A straight move between two key points (eqs 4-5)."""
+
+    kind: ClassVar[str] = "linear"
+    n_points: ClassVar[tuple[int, ...]] = (2,)
+
+    def sample(self) -> Sample:
+        pts, s = linear_positions(self.points[0], self.points[1], self.step, self.spacing)
+        return Sample(pts, s, np.array([0.0, s[-1]]))
+
+
+@dataclass(frozen=True, eq=False)
+class ArcSegment(Segment):
+    """A circular arc from the first key point through the second to the third (eqs 6-10)."""
+
+    kind: ClassVar[str] = "arc"
+    n_points: ClassVar[tuple[int, ...]] = (3,)
+
+    def sample(self) -> Sample:
+        pts, s, geo = arc_positions(self.points[0], self.points[1], self.points[2], self.step, self.spacing)
+        return Sample(pts, s, np.array([0.0, geo.circle.radius * geo.angle_p2, s[-1]]))
+
+
+@dataclass(frozen=True, eq=False)
+class NagataSegment(Segment):
+    """A Nagata curve: three key points (two phases, normals from the circle) or two with normals."""
+
+    normals: Any = None
+    """Unit normals at the two key points, shape (2, 3), for the two-point mode; None for three points."""
+
+    kind: ClassVar[str] = "nagata"
+    n_points: ClassVar[tuple[int, ...]] = (2, 3)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        k = len(self.points)
+        if k == 2:
+            if self.normals is None:
+                raise GeometryError("a two-point nagata segment needs normals, shape (2, 3), at its end points")
+            n = as_array(self.normals, "nagata normals", (2, 3))
+            object.__setattr__(
+                self, "normals", _frozen(np.stack([as_unit_vector(v, f"nagata normal {i}") for i, v in enumerate(n)]))
+            )
+        elif self.normals is not None:
+            raise GeometryError("a three-point nagata segment takes its normals from the circle; pass normals=None")
+
+    def sample(self) -> Sample:
+        if self.normals is not None:
+            pts, s = normals_positions(
+                self.points[0], self.points[1], self.normals[0], self.normals[1], self.step, self.spacing
+            )
+            return Sample(pts, s, np.array([0.0, s[-1]]))
+        pts, s, s_mid = nagata_positions(self.points[0], self.points[1], self.points[2], self.step, self.spacing)
+        return Sample(pts, s, np.array([0.0, s_mid, s[-1]]))
+
+
+SEGMENT_KINDS: dict[str, type[Segment]] = {cls.kind: cls for cls in (LinearSegment, ArcSegment, NagataSegment)}
+
+__all__ = ["SEGMENT_KINDS", "TOOL_DOWN", "ArcSegment", "LinearSegment", "NagataSegment", "Sample", "Segment"]

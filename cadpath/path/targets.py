@@ -1,0 +1,119 @@
+"""A path of segments and its discretized, oriented targets (eqs 4-22 together)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cadpath import tolerances as tol
+from cadpath.checks import FloatArray, _show
+from cadpath.errors import GeometryError
+from cadpath.path.orientation import poses_from, quaternions_from_matrices, slerp_pair
+from cadpath.path.segments import Segment
+
+_A = TypeVar("_A", bound=np.ndarray)
+
+
+def _readonly(arr: _A) -> _A:
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Targets:
+    """Discretized, oriented robot targets of a path (a frozen result)."""
+
+    poses: FloatArray
+    """World poses of the tool ``T_world_tool``, shape (N, 4, 4) [m]."""
+    s: FloatArray
+    """Arc length from the path start, shape (N,) [m], non-decreasing."""
+    segment: NDArray[np.int64]
+    """Index of the segment each target belongs to, shape (N,); a junction belongs to the earlier one."""
+
+    def __len__(self) -> int:
+        return len(self.s)
+
+    @property
+    def positions(self) -> FloatArray:
+        """Target positions, shape (N, 3) [m]."""
+        return self.poses[:, :3, 3]
+
+    @property
+    def quaternions(self) -> FloatArray:
+        """Tool orientations ``wxyz`` with w >= 0, shape (N, 4)."""
+        return quaternions_from_matrices(self.poses[:, :3, :3])
+
+    @property
+    def steps(self) -> FloatArray:
+        """Straight-line distance between consecutive targets, shape (N - 1,) [m]."""
+        return np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+
+
+def orient(quaternions: FloatArray, key_s: FloatArray, s: FloatArray) -> FloatArray:
+    """Slerp between key orientations by arc-length fraction (eqs 21-22, see ``orientation``).
+
+    Args:
+        quaternions: key orientations ``wxyz``, shape (K, 4).
+        key_s: arc length of each key point, shape (K,) [m], increasing.
+        s: arc length of each target, shape (N,) [m], non-decreasing.
+
+    Returns:
+        Orientation of each target, ``wxyz``, shape (N, 4).
+    """
+    out = np.empty((len(s), 4))
+    bounds = [0, *np.searchsorted(s, key_s[1:-1], side="right").tolist(), len(s)]
+    for k in range(len(key_s) - 1):
+        lo, hi = bounds[k], bounds[k + 1]
+        if hi > lo:
+            t = np.clip((s[lo:hi] - key_s[k]) / (key_s[k + 1] - key_s[k]), 0.0, 1.0)
+            out[lo:hi] = slerp_pair(quaternions[k], quaternions[k + 1], t)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A continuous sequence of segments: segment i ends where segment i + 1 starts."""
+
+    segments: Sequence[Segment]
+    name: str = "path"
+
+    def __post_init__(self) -> None:
+        segs = tuple(self.segments)
+        if not segs:
+            raise GeometryError(f"path {self.name!r} has no segments; add at least one")
+        for i, seg in enumerate(segs):
+            if not isinstance(seg, Segment):
+                raise GeometryError(f"path {self.name!r}: item {i} is {type(seg).__name__}, not a segment")
+        for i in range(len(segs) - 1):
+            gap = float(np.linalg.norm(segs[i + 1].start - segs[i].end))
+            if gap > tol.CONTINUITY:
+                raise GeometryError(
+                    f"path {self.name!r}: segment {i} ends at {_show(segs[i].end)} but segment {i + 1} starts at "
+                    f"{_show(segs[i + 1].start)} ({gap:.6g} m apart); consecutive segments must meet "
+                    f"within {tol.CONTINUITY:g} m"
+                )
+        object.__setattr__(self, "segments", segs)
+
+    def discretize(self) -> Targets:
+        """All targets of the path, oriented, with the junction targets not duplicated."""
+        positions, quats, s_all, seg_ids = [], [], [], []
+        offset = 0.0
+        for i, seg in enumerate(self.segments):
+            sample = seg.sample()
+            q = orient(seg.orientations, sample.key_s, sample.s)
+            first = 0 if i == 0 else 1
+            positions.append(sample.positions[first:])
+            quats.append(q[first:])
+            s_all.append(offset + sample.s[first:])
+            seg_ids.append(np.full(len(sample.s) - first, i, dtype=np.int64))
+            offset += float(sample.s[-1])
+        poses = poses_from(np.concatenate(positions), np.concatenate(quats))
+        return Targets(
+            _readonly(poses),
+            _readonly(np.concatenate(s_all)),
+            _readonly(np.concatenate(seg_ids)),
+        )

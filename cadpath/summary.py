@@ -1,0 +1,75 @@
+"""Readable text summaries of discretized paths (used by the command line)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cadpath.path.deviation import segment_deviation
+from cadpath.path.targets import Path, Targets
+
+
+@dataclass(frozen=True)
+class SegmentRow:
+    """Statistics of one segment's targets (junction target with the previous segment included)."""
+
+    index: int
+    kind: str
+    targets: int
+    length: float
+    """Arc length [m]."""
+    step_min: float
+    """Shortest straight-line step [m]."""
+    step_mean: float
+    step_max: float
+    deviation_max: float | None
+    """Largest distance from the intended line or circle [m]; None for a two-point Nagata curve."""
+
+
+def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
+    """One :class:`SegmentRow` per segment of ``path``."""
+    rows = []
+    for i, seg in enumerate(path.segments):
+        idx = np.flatnonzero(targets.segment == i)
+        if i > 0:
+            idx = np.concatenate([[idx[0] - 1], idx])
+        pts = targets.positions[idx]
+        steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        dev = segment_deviation(seg, pts)
+        kind = seg.kind if seg.kind != "nagata" else f"nagata ({'normals' if len(seg.points) == 2 else '3 points'})"
+        rows.append(
+            SegmentRow(
+                i,
+                kind,
+                len(pts),
+                float(targets.s[idx[-1]] - targets.s[idx[0]]),
+                float(steps.min()),
+                float(steps.mean()),
+                float(steps.max()),
+                None if dev is None else float(np.max(np.abs(dev))),
+            )
+        )
+    return rows
+
+
+def format_summary(path: Path, targets: Targets) -> str:
+    """A fixed-width table of :func:`segment_rows` in millimetres, and the totals."""
+    head = (
+        f"{'#':>2}  {'kind':<20}{'targets':>8}{'length mm':>11}{'step min':>10}{'mean':>8}{'max':>8}{'max dev mm':>12}"
+    )
+    lines = [f"path {path.name!r}", head, "-" * len(head)]
+    for r in segment_rows(path, targets):
+        dev = "n/a" if r.deviation_max is None else f"{r.deviation_max * 1e3:.4f}"
+        lines.append(
+            f"{r.index:>2}  {r.kind:<20}{r.targets:>8}{r.length * 1e3:>11.2f}{r.step_min * 1e3:>10.3f}"
+            f"{r.step_mean * 1e3:>8.3f}{r.step_max * 1e3:>8.3f}{dev:>12}"
+        )
+    steps = targets.steps
+    lines.append("-" * len(head))
+    lines.append(
+        f"    {'total':<20}{len(targets):>8}{targets.s[-1] * 1e3:>11.2f}{steps.min() * 1e3:>10.3f}"
+        f"{steps.mean() * 1e3:>8.3f}{steps.max() * 1e3:>8.3f}"
+    )
+    lines.append("steps: straight-line distance between targets; dev: distance from the intended line or circle")
+    return "\n".join(lines)

@@ -1,0 +1,31 @@
+"""All numerical tolerances of cadpath in one place, so a reader finds them.
+
+Lengths are in metres, angles in radians; "relative" tolerances are dimensionless.
+"""
+
+from __future__ import annotations
+
+#: Two points closer than this [m] are coincident (frame points, arc points, segment ends).
+COINCIDENT = 1e-9
+
+#: Three points whose triangle has |AB x AC| < COLLINEAR * |AB| * |AC| (the sine of the angle at A)
+#: are collinear: no frame, no circle.
+COLLINEAR = 1e-9
+
+#: A normal is accepted as unit when | |n| - 1 | is below this.
+UNIT_NORMAL = 1e-6
+
+#: Nagata normals with |n1 x n2|^2 = 1 - a^2 below this are treated as parallel: c = 0 (eq. 15).
+PARALLEL_NORMALS = 1e-12
+
+#: A last step shorter than ABSORB * k is merged into the previous one (no near-duplicate target).
+ABSORB = 1e-6
+
+#: The largest number of targets one segment may produce.
+MAX_TARGETS_PER_SEGMENT = 1_000_000
+
+#: Consecutive segments must meet within this distance [m].
+CONTINUITY = 1e-6
+
+#: Largest Nagata phase angle (eq. 14, alpha < 180 degrees), with a margin against round-off [rad].
+MAX_NAGATA_ANGLE = 3.141592653589793 - 1e-6
