@@ -1,0 +1,127 @@
+"""Closed-form inverse kinematics of UR arms (standard DH), all 8 branches, vectorised.
+
+The DH chain is ``T_0_6 = A_1 ... A_6`` with ``A_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``,
+alpha = (pi/2, 0, 0, pi/2, -pi/2, 0), a = (0, a2, a3, 0, 0, 0), d = (d1, 0, 0, d4, d5, d6).
+The three binary choices give the branches: shoulder (q1 = psi +- phi + pi/2), wrist (q5 = +-acos)
+and elbow (q3 = +-acos). Branch b = 4 * shoulder + 2 * wrist + elbow, each bit 0 for "+", 1 for "-".
+
+Because every step is an explicit formula, a pose with no solution is proven unreachable: the
+wrist centre inside the cylinder of radius d4 about the base axis (no q1), the wrist point too far
+off the flange plane (no q5), or the forearm triangle that cannot close (no q3).
+
+At a wrist singularity (sin q5 = 0) q6 is not determined: q6 = ``q6_hint`` (default 0) is used and
+q4 absorbs the rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cadpath.checks import FloatArray
+from cadpath.robot.models import URParameters
+
+#: sin(q5) below this counts as exactly singular for the q6 formula.
+_WRIST_EPS = 1e-10
+
+
+def branch_signs(branch: int) -> tuple[int, int, int]:
+    """(shoulder, wrist, elbow) signs, each +1 or -1, of a branch index 0-7."""
+    return (1 - 2 * ((branch >> 2) & 1), 1 - 2 * ((branch >> 1) & 1), 1 - 2 * (branch & 1))
+
+
+def branch_index(shoulder: int, wrist: int, elbow: int) -> int:
+    """Inverse of :func:`branch_signs`."""
+    return 4 * (shoulder < 0) + 2 * (wrist < 0) + (elbow < 0)
+
+
+def solve(dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float = 0.0) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """All IK branches of flange poses in the DH base frame.
+
+    Args:
+        dh: the arm's DH lengths [m].
+        rot: flange orientations ``R_0_6``, shape (N, 3, 3).
+        pos: flange positions ``p_0_6``, shape (N, 3) [m].
+        q6_hint: q6 [rad] used where the wrist is singular.
+
+    Returns:
+        ``(q (6, 8, N) [rad] wrapped to (-pi, pi], solved (8, N))``, joint-major and branch-major
+        so that batches stay contiguous; unsolved branches hold meaningless numbers.
+    """
+    n = rot.shape[0]
+    r = np.moveaxis(rot, 0, -1)  # (3, 3, N)
+    p = pos.T  # (3, N)
+    # wrist centre p05 = p06 - d6 z6
+    p05x, p05y = p[0] - dh.d6 * r[0, 2], p[1] - dh.d6 * r[1, 2]
+    rho = np.hypot(p05x, p05y)
+    ok1 = rho >= abs(dh.d4)
+    phi = np.arccos(np.clip(dh.d4 / np.where(rho > 0, rho, 1.0), -1.0, 1.0))
+    psi = np.arctan2(p05y, p05x)
+    q1 = np.stack([psi + phi, psi - phi]) + np.pi / 2  # (2, N)
+    s1, c1 = np.sin(q1), np.cos(q1)
+    arg5 = (p[0] * s1 - p[1] * c1 - dh.d4) / dh.d6
+    ok5 = np.abs(arg5) <= 1.0 + 1e-12
+    acos5 = np.arccos(np.clip(arg5, -1.0, 1.0))
+    q5 = np.stack([acos5, -acos5], axis=1)  # (2 shoulder, 2 wrist, N)
+    s5 = np.sin(q5)
+    s1b, c1b = s1[:, None], c1[:, None]
+    num_y = -r[0, 1] * s1b + r[1, 1] * c1b
+    num_x = r[0, 0] * s1b - r[1, 0] * c1b
+    singular = np.abs(s5) < _WRIST_EPS
+    safe = np.where(singular, 1.0, s5)
+    q6 = np.where(singular, q6_hint, np.arctan2(num_y / safe, num_x / safe))
+
+    # T_1_6 = A1^-1 T_0_6: rotate by -q1 about z, drop d1, then Rx(-pi/2): (x, y, z) -> (x, z, -y)
+    def to_frame1(vx: FloatArray, vy: FloatArray, vz: FloatArray, point: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
+        x = c1b * vx + s1b * vy
+        y = -s1b * vx + c1b * vy
+        z = (vz - dh.d1 if point else vz) + 0.0 * x
+        return x, z, -y
+
+    r16 = [to_frame1(r[0, j], r[1, j], r[2, j], False) for j in range(3)]  # columns, each (x, y, z)
+    p16 = to_frame1(p[0], p[1], p[2], True)
+    # T_4_6 = A5 A6; T_1_4 = T_1_6 T_6_4. Needed: column 0 and 1 of R_1_4 and p_1_4.
+    c5, c6, s6 = np.cos(q5), np.cos(q6), np.sin(q6)
+    # R_4_6 = Rz(q5) Rx(-pi/2) Rz(q6); rows of R_6_4 = columns of R_4_6
+    r46 = np.array(
+        [
+            [c5 * c6, -c5 * s6, -s5],
+            [s5 * c6, -s5 * s6, c5],
+            [-s6, -c6, 0.0 * c5],
+        ]
+    )  # (3, 3, 2, 2, N)
+    p46 = np.array([-s5 * dh.d6, c5 * dh.d6, dh.d5 + 0.0 * s5])
+    r64 = np.swapaxes(r46, 0, 1)
+    p64 = -np.einsum("ij...,j...->i...", r64, p46)
+
+    def r16_times(v: FloatArray) -> FloatArray:  # R_1_6 @ v for v (3, 2, 2, N)
+        return np.array([sum(r16[j][i] * v[j] for j in range(3)) for i in range(3)])
+
+    r14_c0 = r16_times(r64[:, 0])
+    r14_c1 = r16_times(r64[:, 1])
+    p14 = r16_times(p64) + np.array(p16)
+    p13 = p14 - dh.d4 * r14_c1  # origin of frame 3 in frame 1: T_1_4 (0, -d4, 0)
+    dist2 = p13[0] ** 2 + p13[1] ** 2
+    arg3 = (dist2 - dh.a2**2 - dh.a3**2) / (2.0 * dh.a2 * dh.a3)
+    ok3 = np.abs(arg3) <= 1.0 + 1e-12
+    acos3 = np.arccos(np.clip(arg3, -1.0, 1.0))
+    q3 = np.stack([acos3, -acos3], axis=2)  # (2, 2, 2, N)
+    s3, c3 = np.sin(q3), np.cos(q3)
+    q2 = np.arctan2(p13[1], p13[0])[:, :, None] - np.arctan2(dh.a3 * s3, dh.a2 + dh.a3 * c3)
+    q4 = np.arctan2(r14_c0[1], r14_c0[0])[:, :, None] - q2 - q3
+
+    shape = (2, 2, 2, n)
+    out = np.empty((6, 2, 2, 2, n))
+    out[0] = _wrap(q1)[:, None, None]
+    out[1] = _wrap(q2)
+    out[2] = q3
+    out[3] = _wrap(q4)
+    out[4] = q5[:, :, None]
+    out[5] = q6[:, :, None]
+    solved = np.broadcast_to(ok1 & ok5[:, None, None, :] & ok3[:, :, None, :], shape).reshape(8, n)
+    return out.reshape(6, 8, n), solved
+
+
+def _wrap(angle: FloatArray) -> FloatArray:
+    """Angles wrapped to (-pi, pi]."""
+    return np.pi - np.remainder(np.pi - angle, 2.0 * np.pi)
