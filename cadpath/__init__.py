@@ -32,6 +32,25 @@ from cadpath.path import (
 
 __version__ = "0.1.0"
 
+# Robot and reachability entry points load Pinocchio; they are imported on first use so that the
+# geometry stays quick to import.
+_LAZY = {
+    "load_robot": "cadpath.robot",
+    "Robot": "cadpath.robot",
+    "check_reachability": "cadpath.reach",
+    "ReachReport": "cadpath.reach",
+    "ReachOptions": "cadpath.reach",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'cadpath' has no attribute {name!r}")
+
+
 __all__ = [
     "TOOL_DOWN",
     "ArcSegment",
@@ -42,8 +61,12 @@ __all__ = [
     "LinearSegment",
     "NagataSegment",
     "Path",
+    "ReachOptions",
+    "ReachReport",
+    "Robot",
     "Segment",
     "Targets",
+    "check_reachability",
     "circle_deviation",
     "circle_from_points",
     "discretize_arc",
@@ -52,6 +75,7 @@ __all__ = [
     "discretize_nagata_normals",
     "frame_from_points",
     "invert_pose",
+    "load_robot",
     "nagata_coefficient",
     "radial_deviation",
     "slerp",

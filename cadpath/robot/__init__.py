@@ -4,4 +4,13 @@ from cadpath.robot.models import ROBOTS, RobotModelError
 from cadpath.robot.robot import IKSolution, Robot, check_poses, load_robot
 from cadpath.robot.ur_ik import branch_index, branch_signs
 
-__all__ = ["ROBOTS", "IKSolution", "Robot", "RobotModelError", "branch_index", "branch_signs", "check_poses", "load_robot"]
+__all__ = [
+    "ROBOTS",
+    "IKSolution",
+    "Robot",
+    "RobotModelError",
+    "branch_index",
+    "branch_signs",
+    "check_poses",
+    "load_robot",
+]

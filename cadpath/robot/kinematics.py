@@ -81,7 +81,9 @@ class Chain:
         return out
 
 
-def _compose_const(rot: FloatArray, pos: FloatArray, placement: FloatArray, tmp: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _compose_const(
+    rot: FloatArray, pos: FloatArray, placement: FloatArray, tmp: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """(R, p) @ placement for a batch (R (3, 3, M), p (3, M)) and one constant 4x4 placement.
 
     ``pos`` is updated in place; ``tmp`` is a (3, M) scratch buffer. Exact zeros of the placement

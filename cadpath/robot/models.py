@@ -51,9 +51,24 @@ _UR = "example-robot-data/robots/ur_description"
 #: The robots :func:`~cadpath.robot.load_robot` knows. The UR3 and UR10 use the UR5's SRDF: the
 #: link names and the adjacent-link pairs it disables are the same on all three.
 ROBOTS: dict[str, RobotSpec] = {
-    "ur3": RobotSpec("ur3", f"{_UR}/urdf/ur3_robot.urdf", f"{_UR}/srdf/ur5.srdf", URParameters(0.1519, -0.24365, -0.21325, 0.11235, 0.08535, 0.0819)),
-    "ur5": RobotSpec("ur5", f"{_UR}/urdf/ur5_robot.urdf", f"{_UR}/srdf/ur5.srdf", URParameters(0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823)),
-    "ur10": RobotSpec("ur10", f"{_UR}/urdf/ur10_robot.urdf", f"{_UR}/srdf/ur5.srdf", URParameters(0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922)),
+    "ur3": RobotSpec(
+        "ur3",
+        f"{_UR}/urdf/ur3_robot.urdf",
+        f"{_UR}/srdf/ur5.srdf",
+        URParameters(0.1519, -0.24365, -0.21325, 0.11235, 0.08535, 0.0819),
+    ),
+    "ur5": RobotSpec(
+        "ur5",
+        f"{_UR}/urdf/ur5_robot.urdf",
+        f"{_UR}/srdf/ur5.srdf",
+        URParameters(0.089159, -0.425, -0.39225, 0.10915, 0.09465, 0.0823),
+    ),
+    "ur10": RobotSpec(
+        "ur10",
+        f"{_UR}/urdf/ur10_robot.urdf",
+        f"{_UR}/srdf/ur5.srdf",
+        URParameters(0.1273, -0.612, -0.5723, 0.163941, 0.1157, 0.0922),
+    ),
 }
 
 

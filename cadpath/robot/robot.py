@@ -15,9 +15,9 @@ from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray, _show, as_array
 from cadpath.errors import GeometryError
+from cadpath.robot import ur_ik
 from cadpath.robot.kinematics import Chain
 from cadpath.robot.models import RobotSpec, URParameters, share_dir, spec
-from cadpath.robot import ur_ik
 
 #: IK branches whose forward kinematics misses the pose by more than this are discarded [m, rad].
 IK_RESIDUAL = 1e-9
@@ -128,7 +128,7 @@ class Robot:
         """``T_base_flange`` from ``T_world_tool``, shape (N, 4, 4)."""
         return np.linalg.inv(self.base) @ poses @ np.linalg.inv(self.tcp)
 
-    def solve_ik(self, T_world_tool: Any, *, verify: str = "batch") -> IKSolution:  # noqa: N803
+    def solve_ik(self, T_world_tool: Any, *, verify: str = "batch") -> IKSolution:
         """All closed-form IK branches of tool poses, verified by forward kinematics.
 
         Args:
@@ -147,6 +147,7 @@ class Robot:
         dh_pose = _RZ_PI @ flange
         qs, solved = ur_ik.solve(self.dh, dh_pose[:, :3, :3], dh_pose[:, :3, 3])  # (6, 8, N), (8, N)
         n = len(poses)
+        qs, solved = self._resolve_wrist_singular(dh_pose, qs, solved)
         flat = qs.reshape(6, 8 * n)
         if verify == "batch":
             rot, pos = self.chain.forward(flat)  # (3, 3, 8N), (3, 8N)
@@ -162,7 +163,28 @@ class Robot:
         q = np.where(solved[..., None], q, 0.0)
         return IKSolution(q, solved, in_limits & solved)
 
-    def ik(self, T_world_tool: Any) -> tuple[FloatArray, NDArray[np.bool_]]:  # noqa: N803
+    def _resolve_wrist_singular(
+        self, dh_pose: FloatArray, qs: FloatArray, solved: NDArray[np.bool_]
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """At sin q5 = 0 only q4 + q6 is determined; take q6 from the neighbouring target instead of 0.
+
+        Targets of a path are neighbours in the batch, so this keeps the wrist continuous through
+        an exact wrist singularity (and finds branches that q6 = 0 would miss).
+        """
+        singular = np.abs(np.sin(qs[4])) < 1e-10  # (8, N)
+        cols = np.flatnonzero(singular.any(axis=0))
+        n = qs.shape[2]
+        if cols.size == 0 or n < 2:
+            return qs, solved
+        neighbour = np.where(cols > 0, cols - 1, cols + 1)
+        hint = qs[5][:, neighbour].reshape(2, 2, 2, -1)[:, :, 0]  # q6 per shoulder, wrist
+        q_fix, ok_fix = ur_ik.solve(self.dh, dh_pose[cols, :3, :3], dh_pose[cols, :3, 3], hint)
+        use = singular[:, cols]
+        qs[:, :, cols] = np.where(use[None], q_fix, qs[:, :, cols])
+        solved[:, cols] = np.where(use, ok_fix, solved[:, cols])
+        return qs, solved
+
+    def ik(self, T_world_tool: Any) -> tuple[FloatArray, NDArray[np.bool_]]:
         """All IK branches of tool poses: ``(q (N, 8, 6) [rad], valid (N, 8))``.
 
         Valid branches are solved in closed form, verified by forward kinematics and within the
@@ -205,7 +227,9 @@ class Robot:
         q2, q23, q234 = q[..., 1], q[..., 1] + q[..., 2], q[..., 1] + q[..., 2] + q[..., 3]
         return dh.a2 * np.cos(q2) + dh.a3 * np.cos(q23) + dh.d5 * np.sin(q234)
 
-    def refine(self, T_world_tool: Any, q0: Any, *, iterations: int = 50, damping: float = 1e-6) -> tuple[FloatArray, bool]:  # noqa: N803
+    def refine(
+        self, T_world_tool: Any, q0: Any, *, iterations: int = 50, damping: float = 1e-6
+    ) -> tuple[FloatArray, bool]:
         """Damped-least-squares IK with Pinocchio from ``q0``, for poses at the edge of precision.
 
         Returns:

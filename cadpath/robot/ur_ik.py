@@ -35,14 +35,17 @@ def branch_index(shoulder: int, wrist: int, elbow: int) -> int:
     return 4 * (shoulder < 0) + 2 * (wrist < 0) + (elbow < 0)
 
 
-def solve(dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float = 0.0) -> tuple[FloatArray, NDArray[np.bool_]]:
+def solve(
+    dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float | FloatArray = 0.0
+) -> tuple[FloatArray, NDArray[np.bool_]]:
     """All IK branches of flange poses in the DH base frame.
 
     Args:
         dh: the arm's DH lengths [m].
         rot: flange orientations ``R_0_6``, shape (N, 3, 3).
         pos: flange positions ``p_0_6``, shape (N, 3) [m].
-        q6_hint: q6 [rad] used where the wrist is singular.
+        q6_hint: q6 [rad] used where the wrist is singular: a number, or per shoulder, wrist and
+            target, shape (2, 2, N).
 
     Returns:
         ``(q (6, 8, N) [rad] wrapped to (-pi, pi], solved (8, N))``, joint-major and branch-major
@@ -61,18 +64,22 @@ def solve(dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float = 0
     s1, c1 = np.sin(q1), np.cos(q1)
     arg5 = (p[0] * s1 - p[1] * c1 - dh.d4) / dh.d6
     ok5 = np.abs(arg5) <= 1.0 + 1e-12
-    acos5 = np.arccos(np.clip(arg5, -1.0, 1.0))
-    q5 = np.stack([acos5, -acos5], axis=1)  # (2 shoulder, 2 wrist, N)
-    s5 = np.sin(q5)
     s1b, c1b = s1[:, None], c1[:, None]
-    num_y = -r[0, 1] * s1b + r[1, 1] * c1b
-    num_x = r[0, 0] * s1b - r[1, 0] * c1b
-    singular = np.abs(s5) < _WRIST_EPS
-    safe = np.where(singular, 1.0, s5)
-    q6 = np.where(singular, q6_hint, np.arctan2(num_y / safe, num_x / safe))
+    num_y = -r[0, 1] * s1 + r[1, 1] * c1  # = sin(q5) sin(q6)
+    num_x = r[0, 0] * s1 - r[1, 0] * c1  # = sin(q5) cos(q6)
+    # |sin q5| from the rotation keeps q5 accurate near 0 and pi, where arccos(arg5) is not
+    abs_s5 = np.hypot(num_x, num_y)
+    q5_pos = np.arctan2(abs_s5, np.clip(arg5, -1.0, 1.0))
+    q5 = np.stack([q5_pos, -q5_pos], axis=1)  # (2 shoulder, 2 wrist, N)
+    s5 = np.sin(q5)
+    sign = np.array([1.0, -1.0])[None, :, None]
+    singular = (abs_s5 < _WRIST_EPS)[:, None]
+    q6 = np.where(singular, q6_hint, np.arctan2(sign * num_y[:, None], sign * num_x[:, None]))
 
     # T_1_6 = A1^-1 T_0_6: rotate by -q1 about z, drop d1, then Rx(-pi/2): (x, y, z) -> (x, z, -y)
-    def to_frame1(vx: FloatArray, vy: FloatArray, vz: FloatArray, point: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def to_frame1(
+        vx: FloatArray, vy: FloatArray, vz: FloatArray, point: bool
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         x = c1b * vx + s1b * vy
         y = -s1b * vx + c1b * vy
         z = (vz - dh.d1 if point else vz) + 0.0 * x
@@ -125,3 +132,29 @@ def solve(dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float = 0
 def _wrap(angle: FloatArray) -> FloatArray:
     """Angles wrapped to (-pi, pi]."""
     return np.pi - np.remainder(np.pi - angle, 2.0 * np.pi)
+
+
+def explain(dh: URParameters, rot: FloatArray, pos: FloatArray) -> str:
+    """Why the closed form has no branch for one flange pose (``rot`` (3, 3), ``pos`` (3,)) [m]."""
+    p05 = pos - dh.d6 * rot[:, 2]
+    rho = float(np.hypot(p05[0], p05[1]))
+    if rho < abs(dh.d4):
+        return (
+            f"the wrist centre is {rho * 1e3:.1f} mm from the base axis, inside the {abs(dh.d4) * 1e3:.1f} mm "
+            "cylinder around it that the arm cannot reach"
+        )
+    _, solved = solve(dh, rot[None], pos[None])
+    if solved.any():
+        return "a branch exists but its forward kinematics does not reproduce the pose to 1e-9"
+    phi, psi = np.arccos(abs(dh.d4) / rho), np.arctan2(p05[1], p05[0])
+    reach_lo, reach_hi = abs(abs(dh.a2) - abs(dh.a3)), abs(dh.a2) + abs(dh.a3)
+    for q1 in (psi + phi + np.pi / 2, psi - phi + np.pi / 2):
+        arg5 = (pos[0] * np.sin(q1) - pos[1] * np.cos(q1) - dh.d4) / dh.d6
+        if abs(arg5) <= 1.0:
+            # the wrist orientation is feasible: the forearm triangle does not close
+            p1 = np.array([pos[0] * np.cos(q1) + pos[1] * np.sin(q1), pos[2] - dh.d1])
+            return (
+                f"out of reach: the wrist is about {np.linalg.norm(p1) * 1e3:.0f} mm from the shoulder, the arm spans "
+                f"{reach_lo * 1e3:.0f} to {reach_hi * 1e3:.0f} mm"
+            )
+    return "the tool orientation cannot be reached at this position (the wrist cannot point the flange there)"

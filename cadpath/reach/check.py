@@ -1,0 +1,225 @@
+"""Reachability of a path's targets by a robot: IK branch choice, limits, singularity, jumps, collisions."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cadpath.checks import FloatArray, as_array
+from cadpath.errors import GeometryError
+from cadpath.path.targets import Targets
+from cadpath.reach.collision import CollisionChecker
+from cadpath.reach.report import ReachOptions, ReachReport
+from cadpath.robot import ur_ik
+from cadpath.robot.robot import Robot, check_poses
+
+_TWO_PI = 2.0 * np.pi
+_CONFIG_KEYS = ("shoulder", "wrist", "elbow")
+
+
+def _wrap(a: FloatArray) -> FloatArray:
+    return np.pi - np.remainder(np.pi - a, _TWO_PI)
+
+
+def allowed_branches(config: Mapping[str, int] | None) -> NDArray[np.bool_]:
+    """Mask (8,) of the IK branches matching a pinned configuration, e.g. ``{"elbow": +1}``."""
+    mask = np.ones(8, dtype=bool)
+    if not config:
+        return mask
+    for key, value in config.items():
+        if key not in _CONFIG_KEYS or value not in (1, -1):
+            raise GeometryError(f"config must map {', '.join(_CONFIG_KEYS)} to +1 or -1, got {key!r}: {value!r}")
+    for b in range(8):
+        signs = dict(zip(_CONFIG_KEYS, ur_ik.branch_signs(b), strict=True))
+        mask[b] = all(signs[k] == v for k, v in config.items())
+    return mask
+
+
+def _nearest_within(q: FloatArray, ref: FloatArray, lower: FloatArray, upper: FloatArray) -> FloatArray:
+    """Per joint, the representative of ``q`` (6,) modulo 2 pi within limits nearest ``ref`` (6,)."""
+    cands = q + _TWO_PI * np.array([[-2.0], [-1.0], [0.0], [1.0], [2.0]])
+    inside = (cands >= lower) & (cands <= upper)
+    cost = np.where(inside, np.abs(cands - ref), np.inf)
+    best = np.argmin(cost, axis=0)
+    return np.where(np.isfinite(cost.min(axis=0)), cands[best, np.arange(6)], q)
+
+
+class _Chooser:
+    """Greedy branch choice: stay on a branch while it is valid and continuous; switch when forced."""
+
+    def __init__(self, q: FloatArray, valid: NDArray[np.bool_], robot: Robot, options: ReachOptions) -> None:
+        self.q, self.valid, self.robot, self.options = q, valid, robot, options
+
+    def _first_invalid(self, i: int, b: int) -> int:
+        col = self.valid[i:, b]
+        stop = int(np.argmin(col))
+        return len(self.valid) if col[stop] else i + stop
+
+    def _pick(self, i: int, prev: FloatArray | None, exclude: int = -1) -> int:
+        cands = [int(b) for b in np.flatnonzero(self.valid[i]) if b != exclude]
+        if not cands:
+            return -1
+        if prev is None:  # the branch that stays valid longest, then the best conditioned
+            manip = self.robot.manipulability(self.q[i, cands])
+            return max(cands, key=lambda b: (self._first_invalid(i, b), float(manip[cands.index(b)])))
+        dist = [float(np.max(np.abs(_wrap(self.q[i, b] - prev)))) for b in cands]
+        return cands[int(np.argmin(dist))]
+
+    def run(self, q_start: FloatArray | None) -> tuple[FloatArray, NDArray[np.int64]]:
+        n = len(self.q)
+        lower, upper = self.robot.lower, self.robot.upper
+        out = np.zeros((n, 6))
+        branch = np.full(n, -1, dtype=np.int64)
+        prev, cur, i = q_start, -1, 0
+        while i < n:
+            if cur < 0 or not self.valid[i, cur]:
+                cur = self._pick(i, prev)
+            if cur < 0:
+                out[i] = prev if prev is not None else 0.0
+                i += 1
+                continue
+            j = self._first_invalid(i, cur)
+            run = self.q[i:j, cur]
+            start = run[0] if prev is None else _nearest_within(run[0], prev, lower, upper)
+            diffs = _wrap(np.diff(run, axis=0))
+            qrun = start + np.concatenate([np.zeros((1, 6)), np.cumsum(diffs, axis=0)])
+            big = np.flatnonzero(np.max(np.abs(diffs), axis=1) > self.options.max_joint_step)
+            switch = -1
+            if big.size:  # a jump inside the run: is another branch continuous there?
+                t = i + int(big[0]) + 1
+                other = self._pick(t, qrun[t - i - 1], exclude=cur)
+                if other >= 0 and np.max(np.abs(_wrap(self.q[t, other] - qrun[t - i - 1]))) < np.max(
+                    np.abs(diffs[big[0]])
+                ):
+                    j, switch = t, other
+            out[i:j] = qrun[: j - i]
+            branch[i:j] = cur
+            prev = out[j - 1]
+            i = j
+            if switch >= 0:
+                cur = switch
+        return out, branch
+
+
+def check_reachability(
+    robot: Robot,
+    targets: Targets | Any,
+    *,
+    q_start: Any = None,
+    cell: Mapping[str, Any] | CollisionChecker | None = None,
+    collisions: bool = True,
+    config: Mapping[str, int] | None = None,
+    options: ReachOptions | None = None,
+) -> ReachReport:
+    """Check that a robot can follow a path's targets, target by target, with reasons.
+
+    One IK branch is chosen per target so that the joint path is continuous: the branch stays the
+    same unless it becomes invalid or another branch continues without the jump. ``config`` pins
+    the shoulder, wrist and elbow signs (see :func:`~cadpath.robot.ur_ik.branch_signs`).
+
+    Args:
+        robot: the placed robot (base and TCP included).
+        targets: :class:`~cadpath.path.targets.Targets`, or tool poses ``T_world_tool`` (N, 4, 4).
+        q_start: joint angles (6,) [rad] the robot starts from; the first target's branch is then
+            the one nearest to it.
+        cell: cell part meshes in the world frame ``{name: trimesh.Trimesh}``, or a prepared
+            :class:`~cadpath.reach.collision.CollisionChecker` (reuse it across calls).
+        collisions: check self-collision (SRDF pairs) and, with ``cell``, robot and tool against it.
+        config: pinned configuration, e.g. ``{"elbow": +1, "wrist": -1}``.
+        options: thresholds (:class:`~cadpath.reach.report.ReachOptions`).
+
+    Returns:
+        :class:`~cadpath.reach.report.ReachReport`. Unreachable targets are results, not errors.
+    """
+    opts = options or ReachOptions()
+    poses = targets.poses if isinstance(targets, Targets) else check_poses(targets, "targets")
+    start = None if q_start is None else as_array(q_start, "q_start", (6,))
+    mask = allowed_branches(config)
+    sol = robot.solve_ik(poses)
+    valid = sol.valid & mask
+    n = len(poses)
+    q, branch = _Chooser(sol.q, valid, robot, opts).run(start)
+    has = branch >= 0
+
+    margin = robot.limit_margin(q)
+    manip = robot.manipulability(q)
+    measures = np.stack(
+        [
+            np.abs(np.sin(q[:, 4])) / opts.wrist_singular,
+            np.abs(np.sin(q[:, 2])) / opts.elbow_singular,
+            np.abs(robot.shoulder_offset(q)) / opts.shoulder_singular,
+        ]
+    )
+    kind = np.argmin(measures, axis=0)
+    ratio = measures[kind, np.arange(n)]
+    prev = np.vstack([start if start is not None else q[:1], q[:-1]]) if n else np.zeros((0, 6))
+    step = np.max(np.abs(q - prev), axis=1) if n else np.zeros(0)
+
+    pair = np.full(n, "", dtype=object)
+    checked = collisions
+    if collisions and n:
+        checker = cell if isinstance(cell, CollisionChecker) else CollisionChecker(robot, cell)
+        idx = np.flatnonzero(has)
+        hit = idx[checker.colliding(q[idx])]
+        for k in hit:
+            pair[k] = checker.first_pair(q[k]) or "collision"
+
+    reason = np.full(n, "ok", dtype=object)
+    detail = np.full(n, "", dtype=object)
+    any_solved = np.asarray(np.any(sol.solved, axis=1))
+    in_limits = np.asarray(np.any(sol.valid, axis=1))
+    for k in np.flatnonzero(~has):
+        if not any_solved[k]:
+            reason[k] = "unreachable"
+            flange = robot.tool_to_flange_in_base(poses[k : k + 1])[0]
+            dh_pose = np.diag([-1.0, -1.0, 1.0, 1.0]) @ flange
+            detail[k] = ur_ik.explain(robot.dh, dh_pose[:3, :3], dh_pose[:3, 3])
+        elif not in_limits[k]:
+            reason[k] = "joint_limit"
+            detail[k] = "every IK solution has a joint outside its limits"
+        else:
+            reason[k] = "unreachable"
+            detail[k] = f"reachable only in configurations other than the pinned {dict(config or {})}"
+    names = ("wrist", "elbow", "shoulder")
+    todo = has.copy()
+    for k in np.flatnonzero(todo & (margin < 0)):
+        j = int(np.argmin(np.minimum(q[k] - robot.lower, robot.upper - q[k])))
+        reason[k], detail[k] = (
+            "joint_limit",
+            f"joint {j + 1} would pass its limit by {-margin[k]:.4f} rad following the path",
+        )
+    todo &= reason == "ok"
+    for k in np.flatnonzero(todo & (ratio < 1.0)):
+        reason[k], detail[k] = (
+            "singular",
+            f"near the {names[kind[k]]} singularity (measure {ratio[k]:.3f} of its threshold)",
+        )
+    todo &= reason == "ok"
+    for k in np.flatnonzero(todo & (pair != "")):
+        reason[k], detail[k] = "collision", f"collision: {pair[k]}"
+    todo &= reason == "ok"
+    for k in np.flatnonzero(todo & (step > opts.max_joint_step)):
+        j = int(np.argmax(np.abs(q[k] - prev[k])))
+        reason[k], detail[k] = (
+            "jump",
+            f"joint {j + 1} moves {step[k]:.3f} rad from the previous target (limit {opts.max_joint_step} rad)",
+        )
+    ok = reason == "ok"
+    return ReachReport(
+        ok=ok,
+        q=q,
+        reason=reason.astype(str),
+        detail=detail.astype(str),
+        branch=branch,
+        limit_margin=margin,
+        manipulability=manip,
+        singularity=np.array(names)[kind] if n else np.zeros(0, dtype=str),
+        singularity_ratio=ratio,
+        joint_step=step,
+        collision=pair.astype(str),
+        options=opts,
+        checked_collisions=checked,
+    )
