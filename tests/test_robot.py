@@ -114,3 +114,12 @@ def test_bad_poses(ur5, pose, message):
 def test_bad_base_pose():
     with pytest.raises(GeometryError, match="base"):
         load_robot("ur5", base=np.zeros((4, 4)))
+
+
+def test_threaded_batches_equal_one_batch(ur5):
+    rng = np.random.default_rng(11)
+    poses = ur5.fk(rng.uniform(-np.pi, np.pi, (5000, 6)))
+    whole = ur5._solve_ik(poses, "batch")
+    chunked = ur5.solve_ik(poses)
+    np.testing.assert_array_equal(chunked.q, whole.q)
+    np.testing.assert_array_equal(chunked.valid, whole.valid)

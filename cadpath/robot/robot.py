@@ -6,6 +6,8 @@ and ``tool`` the TCP. ``T_world_tool = T_world_base @ T_base_flange(q) @ T_flang
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +20,18 @@ from cadpath.errors import GeometryError
 from cadpath.robot import ur_ik
 from cadpath.robot.kinematics import Chain
 from cadpath.robot.models import RobotSpec, URParameters, share_dir, spec
+
+_WORKERS = max(1, min(4, os.cpu_count() or 1))
+_MIN_CHUNK = 2048
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _executor() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=_WORKERS, thread_name_prefix="cadpath-ik")
+    return _POOL
+
 
 #: IK branches whose forward kinematics misses the pose by more than this are discarded [m, rad].
 IK_RESIDUAL = 1e-9
@@ -143,6 +157,14 @@ class Robot:
         if verify not in ("batch", "pinocchio"):
             raise GeometryError(f"verify must be 'batch' or 'pinocchio', got {verify!r}")
         poses = check_poses(T_world_tool, "T_world_tool")
+        workers = min(_WORKERS, len(poses) // _MIN_CHUNK)
+        if verify == "batch" and workers > 1:
+            # numpy releases the GIL in its loops: chunks of the batch run in parallel threads
+            parts = list(_executor().map(self._solve_ik, np.array_split(poses, 2 * workers), [verify] * (2 * workers)))
+            return IKSolution(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("q", "solved", "in_limits")))
+        return self._solve_ik(poses, verify)
+
+    def _solve_ik(self, poses: FloatArray, verify: str) -> IKSolution:
         flange = self.tool_to_flange_in_base(poses)
         dh_pose = _RZ_PI @ flange
         qs, solved = ur_ik.solve(self.dh, dh_pose[:, :3, :3], dh_pose[:, :3, 3])  # (6, 8, N), (8, N)

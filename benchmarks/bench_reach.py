@@ -1,0 +1,129 @@
+"""Benchmark: check 10,000 path targets on a UR5, cadpath against per-target iterative IK.
+
+Run: ``python benchmarks/bench_reach.py [--targets N] [--peer-sample M]``.
+
+Measured in one run:
+- cadpath ``check_reachability`` without collisions (closed-form IK of all 8 branches, FK
+  verification, limits, branch choice, singularity, jumps), and again with collisions against a
+  table and a work-piece;
+- a plain Pinocchio damped-least-squares loop in Python, each target from a random seed (as a
+  naive checker treats independent targets), on a sample of the targets;
+- Robotics Toolbox for Python's C++ ``ik_LM`` on the same sample, when it is installed (the
+  ``bench`` extra).
+Per-target microseconds and the ratios are printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import trimesh
+
+from cadpath.demo import demo_path
+from cadpath.reach import CollisionChecker, check_reachability
+from cadpath.robot import load_robot
+from cadpath.robot.robot import Robot
+
+TCP = np.array([[1.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.12], [0, 0, 0, 1]])
+
+
+def best_of(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def dls_loop(robot: Robot, poses: np.ndarray, rng: np.random.Generator, iterations: int = 200) -> tuple[float, int]:
+    """Plain damped least squares with Pinocchio, one target at a time from a random seed."""
+    model, data, fid = robot.model, robot.model.createData(), robot.flange_id
+    flanges = robot.tool_to_flange_in_base(poses)
+    converged = 0
+    t0 = time.perf_counter()
+    for flange in flanges:
+        target = pin.SE3(flange)
+        q = rng.uniform(-np.pi, np.pi, 6)
+        for _ in range(iterations):
+            pin.framesForwardKinematics(model, data, q)
+            err = pin.log6(data.oMf[fid].actInv(target)).vector
+            if np.linalg.norm(err) < 1e-9:
+                converged += 1
+                break
+            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+            q = pin.integrate(model, q, jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(6), err))
+    return time.perf_counter() - t0, converged
+
+
+def rtb_loop(robot: Robot, poses: np.ndarray, rng: np.random.Generator) -> tuple[float, int] | None:
+    """Robotics Toolbox's C++ Levenberg-Marquardt ik_LM, each target from a random seed."""
+    try:
+        import roboticstoolbox as rtb
+    except ImportError:
+        return None
+    text = Path(robot.urdf_path).read_text().replace("package://", str(Path(robot.urdf_path).parents[4]) + "/")
+    tmp = Path("/tmp/cadpath_bench_ur5.urdf")
+    tmp.write_text(text)
+    erobot = rtb.Robot.URDF(str(tmp))  # deprecated in 1.5 but still the one-call loader
+    flanges = robot.tool_to_flange_in_base(poses)
+    converged = 0
+    t0 = time.perf_counter()
+    for flange in flanges:
+        sol = erobot.ik_LM(flange, end="tool0", q0=rng.uniform(-np.pi, np.pi, 6), ilimit=100, slimit=1, tol=1e-18)
+        converged += int(bool(sol.success))
+    return time.perf_counter() - t0, converged
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--targets", type=int, default=10_000)
+    parser.add_argument("--peer-sample", type=int, default=500, help="targets given to the per-target peers")
+    parser.add_argument("--repeat", type=int, default=7)
+    args = parser.parse_args()
+
+    robot = load_robot("ur5", tcp=TCP)
+    path = demo_path(step=0.6229 / args.targets)
+    targets = path.discretize()
+    poses = targets.poses
+    n = len(poses)
+    table = trimesh.creation.box(extents=[1.2, 1.2, 0.04])
+    table.apply_translation([0.35, 0.0, -0.021])
+    piece = trimesh.creation.box(extents=[0.3, 0.5, 0.05])
+    piece.apply_translation([0.42, -0.02, 0.03])
+    checker = CollisionChecker(robot, {"table": table, "work-piece": piece})
+
+    report = check_reachability(robot, targets, collisions=False)
+    t_plain = best_of(lambda: check_reachability(robot, targets, collisions=False), args.repeat)
+    t_coll = best_of(lambda: check_reachability(robot, targets, cell=checker), 3)
+    full = check_reachability(robot, targets, cell=checker)
+
+    rng = np.random.default_rng(0)
+    sample = poses[rng.choice(n, size=min(args.peer_sample, n), replace=False)]
+    t_dls, ok_dls = dls_loop(robot, sample, rng)
+    rtb = rtb_loop(robot, sample, rng)
+
+    us = 1e6
+    print(f"targets: {n:,} on the demo path (UR5, 120 mm TCP); reachable {report.fraction * 100:.1f} %")
+    print(f"  with collisions: {full.summary().splitlines()[1]}")
+    print(
+        f"cadpath check, no collisions:   {t_plain * 1e3:8.1f} ms  {t_plain / n * us:8.2f} us/target (best of {args.repeat})"
+    )
+    print(f"cadpath check, with collisions: {t_coll * 1e3:8.1f} ms  {t_coll / n * us:8.2f} us/target")
+    m = len(sample)
+    print(f"Pinocchio DLS loop (random seed): {t_dls / m * us:8.1f} us/target, converged {ok_dls}/{m}")
+    print(f"  ratio DLS / cadpath (no collisions): {t_dls / m / (t_plain / n):8.1f}x")
+    if rtb is None:
+        print("Robotics Toolbox ik_LM: not installed (pip install -e '.[bench]')")
+    else:
+        t_rtb, ok_rtb = rtb
+        print(f"Robotics Toolbox ik_LM (C++, random seed): {t_rtb / m * us:8.1f} us/target, converged {ok_rtb}/{m}")
+        print(f"  ratio ik_LM / cadpath (no collisions): {t_rtb / m / (t_plain / n):8.1f}x")
+
+
+if __name__ == "__main__":
+    main()
