@@ -17,6 +17,7 @@ import numpy as np
 from cadpath import ArcSegment, LinearSegment, NagataSegment, Path
 from cadpath.path.arc import arc_geometry
 from cadpath.path.nagata import NagataCurve
+from cadpath.tolerances import absorb_fraction
 
 Q_A = (0.0, 1.0, 0.0, 0.0)
 Q_B = (0.0, math.cos(0.3), math.sin(0.3), 0.0)
@@ -76,7 +77,7 @@ def loop(path: Path) -> tuple[list[tuple[float, float, float]], list[list[list[f
     pa, pb = lin.points
     length = math.dist(pa, pb)
     u = [(pb[i] - pa[i]) / length for i in range(3)]
-    n = math.ceil(length / lin.step - 1e-6)
+    n = math.ceil(length / lin.step - absorb_fraction(lin.step))
     qa, qb = tuple(lin.orientations[0]), tuple(lin.orientations[1])
     p = tuple(pa)
     for j in range(n):  # eq. 5
@@ -85,7 +86,7 @@ def loop(path: Path) -> tuple[list[tuple[float, float, float]], list[list[list[f
     geo = arc_geometry(*arc.points)
     r, c = geo.circle.radius, geo.circle.centre
     inc = arc.step / r  # eq. 8
-    n = math.ceil(geo.sweep / inc - 1e-6)
+    n = math.ceil(geo.sweep / inc - absorb_fraction(arc.step))
     q = [tuple(x) for x in arc.orientations]
     for i in range(n):  # eq. 10, then local -> global
         phi = inc * i
@@ -99,7 +100,7 @@ def loop(path: Path) -> tuple[list[tuple[float, float, float]], list[list[list[f
     q = [tuple(x) for x in nag.orientations]
     for phase in range(2):
         curve = NagataCurve(nag.points[phase], nag.points[phase + 1], normals[phase], normals[phase + 1])
-        n = math.ceil(curve.paper_count(nag.step) - 1e-6)
+        n = math.ceil(curve.paper_count(nag.step) - absorb_fraction(nag.step))
         p1, dc, cc = curve.p1.tolist(), (curve.d - curve.c).tolist(), curve.c.tolist()
         for i in range(n + (phase == 1)):  # eq. 16 (from P1), eq. 20 increment
             eta = i / n

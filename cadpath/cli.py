@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from cadpath.errors import CadpathError
 
@@ -22,6 +23,60 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(message: str) -> None:
+    print(f"cadpath: {message}", file=sys.stderr, flush=True)
+
+
+def _open(project_path: str) -> Any:
+    from cadpath.project import Project
+
+    _progress(f"opening {project_path}")
+    return Project.open(project_path)
+
+
+def _cmd_discretize(args: argparse.Namespace) -> int:
+    from cadpath.export.tables import targets_csv
+    from cadpath.summary import format_summary
+
+    project = _open(args.project)
+    names = [args.path] if args.path else [p.name for p in project.doc.paths]
+    chunks: list[str] = []
+    for name in names:
+        path = project.build_path(name)
+        world = project.targets(name)
+        framed, _ = project.targets_in_frame(name)
+        frame = project.path_doc(name).frame or "world"
+        print(format_summary(path, world))
+        print(f"targets expressed in frame {frame!r}\n")
+        chunks.append(targets_csv(framed, frame_name=frame, path_name=name, header=not chunks))
+    if args.output:
+        from cadpath.project import write_atomic
+
+        write_atomic(args.output, "".join(chunks))
+        _progress(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_reach(args: argparse.Namespace) -> int:
+    from cadpath.reach import CollisionChecker, check_reachability
+
+    project = _open(args.project)
+    robot = project.robot()
+    _progress(f"loading the cell ({len(project.doc.cell)} parts) and the {robot.name.upper()} collision model")
+    checker = CollisionChecker(robot, project.cell().world_meshes()) if not args.no_collisions else None
+    names = [args.path] if args.path else [p.name for p in project.doc.paths]
+    failed = False
+    for name in names:
+        targets = project.targets(name)
+        _progress(f"checking path {name!r}: {len(targets)} targets")
+        report = check_reachability(robot, targets, cell=checker, collisions=checker is not None)
+        print(f"path {name!r} on the {robot.name.upper()}")
+        print(report.summary(max_rows=args.max_rows))
+        print()
+        failed |= not bool(report.ok.all())
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="cadpath", description="Robot paths from CAD: discretize, check, export.")
@@ -30,6 +85,19 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--step-mm", type=float, default=5.0, help="distance between targets [mm] (default 5)")
     demo.add_argument("--spacing", choices=["paper", "uniform"], default="paper")
     demo.set_defaults(func=_cmd_demo)
+
+    disc = sub.add_parser("discretize", help="discretize a project's paths; summary table, targets as CSV")
+    disc.add_argument("project", help="project JSON file")
+    disc.add_argument("-o", "--output", help="write the targets (each path in its frame) to this CSV file")
+    disc.add_argument("--path", help="only this path (default: all)")
+    disc.set_defaults(func=_cmd_discretize)
+
+    reach = sub.add_parser("reach", help="check that the project's robot reaches every target")
+    reach.add_argument("project", help="project JSON file")
+    reach.add_argument("--path", help="only this path (default: all)")
+    reach.add_argument("--no-collisions", action="store_true", help="skip collision checking")
+    reach.add_argument("--max-rows", type=int, default=20, help="failing targets listed per path (default 20)")
+    reach.set_defaults(func=_cmd_reach)
     return parser
 
 
@@ -39,6 +107,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code: int = args.func(args)
     except CadpathError as err:
+        print(f"cadpath: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
         print(f"cadpath: error: {err}", file=sys.stderr)
         return 2
     return code

@@ -18,8 +18,16 @@ UNIT_NORMAL = 1e-6
 #: Nagata normals with |n1 x n2|^2 = 1 - a^2 below this are treated as parallel: c = 0 (eq. 15).
 PARALLEL_NORMALS = 1e-12
 
-#: A last step shorter than ABSORB * k is merged into the previous one (no near-duplicate target).
+#: A last step shorter than ABSORB * k, or than ABSORB_LENGTH, is merged into the previous one
+#: (no near-duplicate target).
 ABSORB = 1e-6
+ABSORB_LENGTH = 1e-6  # [m]: far below any robot's repeatability (a UR5's is 30 micrometres)
+
+
+def absorb_fraction(step: float) -> float:
+    """The remainder, as a fraction of the step k, below which a last step is merged (at most 0.5)."""
+    return min(0.5, max(ABSORB, ABSORB_LENGTH / step))
+
 
 #: The largest number of targets one segment may produce.
 MAX_TARGETS_PER_SEGMENT = 1_000_000

@@ -1,7 +1,16 @@
+import json
+import re
+import shutil
 import subprocess
 import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
 
 from cadpath.cli import main
+from cadpath.export.tables import read_targets_csv
+from cadpath.project import Project
 
 
 def test_demo_prints_summary(capsys):
@@ -22,3 +31,51 @@ def test_module_entry_point():
     )
     assert proc.returncode == 0, proc.stderr
     assert "demo seam" in proc.stdout
+
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO = ROOT / "assets" / "demo" / "project.json"
+
+
+def test_discretize_demo_writes_csv_in_the_frame(tmp_path, capsys):
+    out = tmp_path / "targets.csv"
+    assert main(["discretize", str(DEMO), "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "nagata (normals)" in text and "targets expressed in frame 'wobj1'" in text
+    seg, pos, quat = read_targets_csv(out.read_text())
+    project = Project.open(DEMO)
+    framed, _ = project.targets_in_frame("seam")
+    np.testing.assert_allclose(pos, framed.positions, atol=1e-9)
+    np.testing.assert_allclose(np.abs(np.sum(quat * framed.quaternions, axis=1)), 1.0, atol=1e-8)
+    np.testing.assert_array_equal(seg, framed.segment)
+
+
+def test_reach_demo_all_reachable(capsys):
+    assert main(["reach", str(DEMO)]) == 0
+    assert re.search(r"reachable: (\d+) of \1 targets \(100.0 %\)", capsys.readouterr().out)
+
+
+def test_reach_exit_1_when_targets_fail(tmp_path, capsys):
+    data = json.loads(DEMO.read_text())
+    data["robot"]["base"][0][3] = -0.6  # move the robot away: the far end is out of reach
+    shutil.copytree(DEMO.parent / "meshes", tmp_path / "meshes")
+    (tmp_path / "p.json").write_text(json.dumps(data))
+    assert main(["reach", str(tmp_path / "p.json"), "--no-collisions"]) == 1
+    out = capsys.readouterr().out
+    assert "unreachable" in out and "out of reach" in out
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("{", "not valid JSON"),
+        ('{"format": "x", "version": 1}', "format must be 'cadpath-project'"),
+        (None, "no such project file"),
+    ],
+)
+def test_broken_input_exit_2(tmp_path, capsys, content, message):
+    path = tmp_path / "p.json"
+    if content is not None:
+        path.write_text(content)
+    assert main(["discretize", str(path)]) == 2
+    assert message in capsys.readouterr().err

@@ -4,6 +4,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from cadpath import GeometryError, discretize_linear
+from cadpath.tolerances import absorb_fraction
 
 from .helpers import point
 
@@ -24,7 +25,7 @@ def test_linear_targets_on_line_with_exact_steps(a, b, step, spacing):
         n = len(pts) - 1
         np.testing.assert_allclose(steps[:-1], step, rtol=1e-9, atol=1e-12)
         assert steps[-1] <= step * (1 + 1e-6) + 1e-12
-        assert steps[-1] >= 1e-6 * step or n == 1  # no near-duplicate end target
+        assert steps[-1] >= absorb_fraction(step) * step or n == 1  # no near-duplicate end target
     else:
         np.testing.assert_allclose(steps, length / (len(pts) - 1), rtol=1e-9)
         assert steps.max() <= step * (1 + 1e-9)
@@ -39,7 +40,9 @@ def test_linear_paper_last_step_shorter():
 def test_linear_remainder_below_tolerance_is_absorbed():
     pts = discretize_linear([0, 0, 0], [0.01 + 1e-10, 0, 0], 0.005)  # remainder 2e-8 k
     np.testing.assert_allclose(pts[:, 0], [0, 0.005, 0.01 + 1e-10])
-    pts = discretize_linear([0, 0, 0], [0.01 + 1e-8, 0, 0], 0.005)  # remainder 2e-6 k: kept
+    pts = discretize_linear([0, 0, 0], [0.01 + 1e-8, 0, 0], 0.005)  # 10 nm: below 1 micrometre, merged too
+    assert len(pts) == 3
+    pts = discretize_linear([0, 0, 0], [2 + 2e-6, 0, 0], 1.0)  # 2e-6 k = 2 micrometres: kept
     assert len(pts) == 4
 
 

@@ -138,8 +138,9 @@ def _check_curve(curve: NagataCurve, what: str) -> None:
     t0, t1 = curve.tangent(np.array([0.0, 1.0]))
     if t0 @ curve.d <= 0.0 or t1 @ curve.d <= 0.0:
         raise GeometryError(
-            f"{what}: the normals {_show(curve.p1)} -> {_show(curve.p2)} do not fit the chord; the Nagata curve "
-            "would turn back on itself (normals must be roughly orthogonal to the chord and on the same side)"
+            f"{what} from {_show(curve.p1)} to {_show(curve.p2)}: the end normals do not fit the chord, so the "
+            "Nagata curve would turn back on itself; the normals must be roughly orthogonal to the chord, on the "
+            "same side, and agree on which way the curve bends (an S-bend needs two segments)"
         )
 
 
@@ -153,7 +154,7 @@ def nagata_phase(curve: NagataCurve, step: float, spacing: str, what: str) -> tu
     if spacing == "paper":
         n_real = curve.paper_count(step)
         check_count(n_real + 2.0, what)
-        n = max(1, math.ceil(n_real - tol.ABSORB))
+        n = max(1, math.ceil(n_real - tol.absorb_fraction(step)))
         eta = np.arange(n + 1, dtype=np.float64) / n  # eq. 20: increment 1/n
         eta[-1] = 1.0
         if n >= 64:

@@ -152,3 +152,28 @@ def poses_from(positions: FloatArray, quaternions: FloatArray) -> FloatArray:
         b[:, 3:12:4] = positions[start:stop]
         poses[start:stop].reshape(-1, 16)[:] = b
     return poses
+
+
+def rotations_from_approach(approach: FloatArray, x_hint: FloatArray) -> FloatArray:
+    """Tool rotations (N, 3, 3) whose z axis is ``approach`` and x axis lies nearest ``x_hint``.
+
+    Args:
+        approach: tool z directions, shape (N, 3) (normalised here).
+        x_hint: preferred tool x directions, shape (N, 3), e.g. the path tangent; where it is
+            (nearly) parallel to z, world x or y is used instead.
+
+    Returns:
+        Right-handed rotation matrices, shape (N, 3, 3), columns x, y, z.
+    """
+    z = approach / np.linalg.norm(approach, axis=1, keepdims=True)
+    x = x_hint - np.sum(x_hint * z, axis=1, keepdims=True) * z
+    norm = np.linalg.norm(x, axis=1)
+    weak = norm < 1e-6
+    if np.any(weak):
+        fallback = np.where(np.abs(z[weak, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        fx = fallback - np.sum(fallback * z[weak], axis=1, keepdims=True) * z[weak]
+        x[weak] = fx
+        norm = np.linalg.norm(x, axis=1)
+    x = x / norm[:, None]
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=2)

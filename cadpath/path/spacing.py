@@ -17,11 +17,11 @@ from cadpath.checks import FloatArray, check_count
 def paper_count(length: float, step: float) -> int:
     """Number of steps of the paper's fixed-step rule (eq. 4, n = |AB| / k, rounded up).
 
-    A remainder shorter than ``tol.ABSORB * step`` is merged into the last full step.
+    A remainder shorter than 1e-6 ``step`` or 1 micrometre is merged into the last full step.
     """
     full = math.floor(length / step)
     remainder = length - full * step
-    if full >= 1 and remainder < tol.ABSORB * step:
+    if full >= 1 and remainder < tol.absorb_fraction(step) * step:
         return max(full, 1)
     return full + 1
 

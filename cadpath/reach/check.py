@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -50,8 +50,16 @@ def _nearest_within(q: FloatArray, ref: FloatArray, lower: FloatArray, upper: Fl
 class _Chooser:
     """Greedy branch choice: stay on a branch while it is valid and continuous; switch when forced."""
 
-    def __init__(self, q: FloatArray, valid: NDArray[np.bool_], robot: Robot, options: ReachOptions) -> None:
+    def __init__(
+        self,
+        q: FloatArray,
+        valid: NDArray[np.bool_],
+        robot: Robot,
+        options: ReachOptions,
+        collides: Callable[[FloatArray], NDArray[np.bool_]] | None = None,
+    ) -> None:
         self.q, self.valid, self.robot, self.options = q, valid, robot, options
+        self.collides = collides
 
     def _first_invalid(self, i: int, b: int) -> int:
         col = self.valid[i:, b]
@@ -62,9 +70,11 @@ class _Chooser:
         cands = [int(b) for b in np.flatnonzero(self.valid[i]) if b != exclude]
         if not cands:
             return -1
-        if prev is None:  # the branch that stays valid longest, then the best conditioned
+        if prev is None:  # free of collision, then valid longest, then the best conditioned
             manip = self.robot.manipulability(self.q[i, cands])
-            return max(cands, key=lambda b: (self._first_invalid(i, b), float(manip[cands.index(b)])))
+            free = ~self.collides(self.q[i, cands]) if self.collides is not None else np.ones(len(cands), dtype=bool)
+            score = {b: (bool(free[k]), self._first_invalid(i, b), float(manip[k])) for k, b in enumerate(cands)}
+            return max(cands, key=lambda b: score[b])
         dist = [float(np.max(np.abs(_wrap(self.q[i, b] - prev)))) for b in cands]
         return cands[int(np.argmin(dist))]
 
@@ -141,7 +151,10 @@ def check_reachability(
     sol = robot.solve_ik(poses)
     valid = sol.valid & mask
     n = len(poses)
-    q, branch = _Chooser(sol.q, valid, robot, opts).run(start)
+    checker = None
+    if collisions and n:
+        checker = cell if isinstance(cell, CollisionChecker) else CollisionChecker(robot, cell)
+    q, branch = _Chooser(sol.q, valid, robot, opts, checker.colliding if checker else None).run(start)
     has = branch >= 0
 
     margin = robot.limit_margin(q)
@@ -160,8 +173,7 @@ def check_reachability(
 
     pair = np.full(n, "", dtype=object)
     checked = collisions
-    if collisions and n:
-        checker = cell if isinstance(cell, CollisionChecker) else CollisionChecker(robot, cell)
+    if checker is not None:
         idx = np.flatnonzero(has)
         hit = idx[checker.colliding(q[idx])]
         for k in hit:

@@ -48,11 +48,20 @@ class CollisionChecker:
     Args:
         robot: the placed robot.
         cell: cell part meshes in the world frame ``{name: trimesh.Trimesh}`` [m], or None.
-        tool_radius: radius of the cylinder standing for the tool [m]; no tool geometry when the
-            TCP is within 1 mm of the flange.
+        tool_radius: radius of the cylinder standing for the tool [m].
+        tip_clearance: the cylinder stops this far short of the TCP [m], so that a tool meant to
+            touch the work-piece (a contact process) does not count as colliding with it; no
+            tool geometry when the TCP is closer to the flange than this.
     """
 
-    def __init__(self, robot: Robot, cell: Mapping[str, Any] | None = None, *, tool_radius: float = 0.02) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        cell: Mapping[str, Any] | None = None,
+        *,
+        tool_radius: float = 0.015,
+        tip_clearance: float = 0.01,
+    ) -> None:
         self.robot = robot
         geom = robot.collision_model.copy()
         robot_geoms = {g.name: i for i, g in enumerate(geom.geometryObjects)}
@@ -63,17 +72,17 @@ class CollisionChecker:
             parts[name] = geom.addGeometryObject(obj)
         tool_id = None
         offset = robot.tcp[:3, 3]
-        length = float(np.linalg.norm(offset))
+        length = float(np.linalg.norm(offset)) - tip_clearance
         if length > 1e-3:
             flange = robot.model.frames[robot.flange_id]
-            axis = offset / length
+            axis = offset / np.linalg.norm(offset)
             rot = np.eye(3)
             rot[:, 2] = axis
             rot[:, 0] = np.cross([0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0], axis)
             rot[:, 0] /= np.linalg.norm(rot[:, 0])
             rot[:, 1] = np.cross(axis, rot[:, 0])
             local = np.eye(4)
-            local[:3, :3], local[:3, 3] = rot, offset / 2.0
+            local[:3, :3], local[:3, 3] = rot, axis * length / 2.0
             place = flange.placement.homogeneous @ local
             obj = pin.GeometryObject(
                 TOOL_NAME, flange.parentJoint, flange.parentFrame, pin.SE3(place), coal.Cylinder(tool_radius, length)

@@ -1,0 +1,176 @@
+"""A robotic cell: named parts placed in the world, picking by ray, and surface normals.
+
+Every query runs against all parts at once: the world-placed meshes are concatenated into one
+mesh whose face ranges map back to the parts, so a ray or a closest-point query needs one call.
+trimesh uses Embree for rays when embreex is installed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from cadpath.cell.meshes import CellError
+from cadpath.checks import FloatArray, as_point, as_points, as_unit_vector
+from cadpath.robot.robot import check_poses
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """One cell part: its mesh in its own frame and its placement ``T_world_part``."""
+
+    name: str
+    mesh: trimesh.Trimesh
+    """Vertices in the part's frame [m]."""
+    pose: FloatArray
+    """``T_world_part``, shape (4, 4)."""
+
+    @property
+    def world_mesh(self) -> trimesh.Trimesh:
+        """A copy of the mesh placed in the world frame."""
+        return self.mesh.copy().apply_transform(self.pose)
+
+
+@dataclass(frozen=True)
+class PickHit:
+    """Where a ray meets the cell first."""
+
+    part: str
+    """Name of the part hit."""
+    point: FloatArray
+    """Hit point, shape (3,), world frame [m]."""
+    normal: FloatArray
+    """Unit outward face normal at the hit, shape (3,), world frame."""
+    face: int
+    """Index of the hit triangle within the part's mesh."""
+    distance: float
+    """Distance from the ray origin [m]."""
+
+
+class Cell:
+    """The parts of a cell, with ray picking and surface queries against all of them."""
+
+    def __init__(self, parts: Iterable[Part] = ()) -> None:
+        self.parts: dict[str, Part] = {}
+        for part in parts:
+            self.add(part, rebuild=False)
+        self._rebuild()
+
+    def add(self, part: Part, *, rebuild: bool = True) -> None:
+        """Add a part; names must be unique."""
+        if part.name in self.parts:
+            raise CellError(f"a part named {part.name!r} is already in the cell; names must be unique")
+        check_poses(part.pose, f"pose of part {part.name!r}")
+        self.parts[part.name] = part
+        if rebuild:
+            self._rebuild()
+
+    def _rebuild(self) -> None:
+        meshes = [p.world_mesh for p in self.parts.values()]
+        self._names = list(self.parts)
+        counts = np.array([len(m.faces) for m in meshes], dtype=np.int64)
+        self._offsets = np.concatenate([[0], np.cumsum(counts)])
+        self._world: trimesh.Trimesh | None = trimesh.util.concatenate(meshes) if meshes else None  # type: ignore[assignment]
+        self._intersector: Any = None
+        self._corners: FloatArray | None = None
+
+    def world_meshes(self) -> dict[str, trimesh.Trimesh]:
+        """Each part's mesh in the world frame, ``{name: mesh}`` (for collision checking)."""
+        return {name: p.world_mesh for name, p in self.parts.items()}
+
+    def _part_of(self, faces: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        idx = np.searchsorted(self._offsets, faces, side="right") - 1
+        return idx, faces - self._offsets[idx]
+
+    def pick(self, ray_origin: Any, ray_direction: Any) -> PickHit | None:
+        """The nearest hit of a ray on any part, or None.
+
+        Args:
+            ray_origin: shape (3,), world frame [m].
+            ray_direction: shape (3,), any non-zero length (normalised here).
+        """
+        origin = as_point(ray_origin, "ray_origin")
+        d = as_point(ray_direction, "ray_direction")
+        norm = float(np.linalg.norm(d))
+        if norm < 1e-12:
+            raise CellError(f"ray_direction must be non-zero, got {d.tolist()}")
+        if self._world is None:
+            return None
+        d = d / norm
+        if self._intersector is None:
+            self._intersector = self._world.ray
+        locs, _, tris = self._intersector.intersects_location(origin[None], d[None], multiple_hits=True)
+        if len(tris) == 0:
+            return None
+        dist = (locs - origin) @ d
+        ahead = dist >= 0.0
+        if not ahead.any():
+            return None
+        k = int(np.flatnonzero(ahead)[np.argmin(dist[ahead])])
+        part_idx, local_face = self._part_of(np.array([tris[k]]))
+        return PickHit(
+            part=self._names[int(part_idx[0])],
+            point=locs[k].astype(np.float64),
+            normal=self._world.face_normals[tris[k]].astype(np.float64),
+            face=int(local_face[0]),
+            distance=float(dist[k]),
+        )
+
+    def closest(self, points: Any) -> tuple[FloatArray, FloatArray, list[str]]:
+        """Closest surface points, their smooth outward normals and part names.
+
+        The normal interpolates the triangle's corner normals (each the mean of the normals of the
+        faces round that corner within 30 degrees of the triangle's own), so it turns smoothly over
+        a tessellated curved surface and stays exact on the flat faces of a sharp-edged part.
+
+        Args:
+            points: shape (N, 3), world frame [m].
+
+        Returns:
+            ``(closest (N, 3) [m], normals (N, 3) unit, part names (N,))``.
+        """
+        pts = as_points(points, "points")
+        if self._world is None:
+            raise CellError("the cell has no parts to query")
+        closest, _, tris = trimesh.proximity.closest_point(self._world, pts)
+        bary = trimesh.triangles.points_to_barycentric(self._world.triangles[tris], closest)
+        if self._corners is None:
+            self._corners = _corner_normals(self._world)
+        normals = np.einsum("nk,nkj->nj", bary, self._corners[tris])
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        face_n = self._world.face_normals[tris]
+        normals = np.where(length > 1e-9, normals / np.where(length > 1e-9, length, 1.0), face_n)
+        part_idx, _ = self._part_of(np.asarray(tris, dtype=np.int64))
+        return closest, normals, [self._names[i] for i in part_idx]
+
+    def surface_normals(self, points: Any) -> FloatArray:
+        """Outward unit surface normals (N, 3) at the surface points nearest ``points`` (N, 3) [m]."""
+        return self.closest(points)[1]
+
+
+#: Faces meeting at a sharper angle than this are not smoothed together [degrees].
+SMOOTHING_ANGLE_DEG = 30.0
+
+
+def _corner_normals(mesh: trimesh.Trimesh) -> FloatArray:
+    """Per-corner normals (F, 3, 3): mean of the normals of the faces round each corner, within
+    ``SMOOTHING_ANGLE_DEG`` of the face's own normal."""
+    fn = mesh.face_normals
+    vf = mesh.vertex_faces  # (V, max degree), padded with -1
+    around = vf[mesh.faces]  # (F, 3, D)
+    valid = around >= 0
+    nbr = fn[np.where(valid, around, 0)]  # (F, 3, D, 3)
+    close = np.einsum("fcdj,fj->fcd", nbr, fn) > np.cos(np.radians(SMOOTHING_ANGLE_DEG))
+    summed = np.einsum("fcd,fcdj->fcj", (valid & close).astype(np.float64), nbr)
+    length = np.linalg.norm(summed, axis=2, keepdims=True)
+    return np.where(length > 1e-12, summed / np.where(length > 1e-12, length, 1.0), fn[:, None, :])
+
+
+def inward_normal(normal: Any) -> FloatArray:
+    """The tool approach direction (tool z) for an outward surface normal: its opposite."""
+    return -as_unit_vector(normal, "normal")

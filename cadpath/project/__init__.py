@@ -1,0 +1,34 @@
+"""The project document: cell parts, work frames, robot placement and paths, as versioned JSON."""
+
+from cadpath.project.build import Project, segment_from_doc, surface_oriented
+from cadpath.project.document import (
+    ProjectError,
+    dump_project,
+    parse_project,
+    read_project,
+    resolve_mesh,
+    save_project,
+    write_atomic,
+)
+from cadpath.project.schema import FORMAT, VERSION, CellPartDoc, FrameDoc, PathDoc, ProjectDoc, RobotDoc, SegmentDoc
+
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "CellPartDoc",
+    "FrameDoc",
+    "PathDoc",
+    "Project",
+    "ProjectDoc",
+    "ProjectError",
+    "RobotDoc",
+    "SegmentDoc",
+    "dump_project",
+    "parse_project",
+    "read_project",
+    "resolve_mesh",
+    "save_project",
+    "segment_from_doc",
+    "surface_oriented",
+    "write_atomic",
+]

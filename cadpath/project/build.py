@@ -1,0 +1,144 @@
+"""From a project document to library objects: cell, robot, frames, paths and targets."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from cadpath.cell import Cell, Part, load_mesh
+from cadpath.checks import FloatArray
+from cadpath.errors import CadpathError
+from cadpath.path.frames import frame_from_points, invert_pose
+from cadpath.path.orientation import poses_from, quaternions_from_matrices, rotations_from_approach
+from cadpath.path.segments import SEGMENT_KINDS, TOOL_DOWN, Segment
+from cadpath.path.targets import Path, Targets
+from cadpath.project.document import ProjectError, read_project, resolve_mesh, save_project
+from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc
+
+
+def segment_from_doc(seg: SegmentDoc) -> Segment:
+    """The library segment of a segment document (orientations default to the tool pointing down)."""
+    cls = SEGMENT_KINDS[seg.kind]
+    kwargs: dict[str, Any] = {
+        "points": seg.points,
+        "orientations": seg.orientations if seg.orientations is not None else TOOL_DOWN,
+        "step": seg.step,
+        "spacing": seg.spacing,
+    }
+    if seg.normals is not None:
+        kwargs["normals"] = seg.normals
+    return cls(**kwargs)
+
+
+@dataclass(eq=False)
+class Project:
+    """A project document with the folder it lives in (mesh paths are relative to it)."""
+
+    doc: ProjectDoc
+    folder: FilePath
+    path: FilePath | None = None
+    _cell: Cell | None = field(default=None, repr=False)
+
+    @classmethod
+    def open(cls, path: str | FilePath) -> Project:
+        """Read and validate a project file."""
+        p = FilePath(path)
+        return cls(read_project(p), p.resolve().parent, p.resolve())
+
+    def save(self, path: str | FilePath | None = None) -> None:
+        """Save atomically, to ``path`` or where the project was opened from."""
+        target = FilePath(path) if path is not None else self.path
+        if target is None:
+            raise ProjectError("this project has no file yet; give a path to save it to")
+        save_project(self.doc, target)
+        self.path = target.resolve()
+
+    # -- cell and robot ------------------------------------------------------------------------
+
+    def cell(self) -> Cell:
+        """The cell's parts loaded in metres and placed (loaded once, then cached)."""
+        if self._cell is None:
+            parts = []
+            for i, part in enumerate(self.doc.cell):
+                try:
+                    mesh = load_mesh(resolve_mesh(self.folder, part.mesh), part.units)
+                except CadpathError as err:
+                    raise ProjectError(f"cell[{i}] ({part.name!r}): {err}") from err
+                parts.append(Part(part.name, mesh, np.asarray(part.pose, dtype=np.float64)))
+            self._cell = Cell(parts)
+        return self._cell
+
+    def robot(self) -> Any:
+        """The placed robot (:class:`cadpath.robot.Robot`)."""
+        from cadpath.robot import load_robot
+
+        r = self.doc.robot
+        return load_robot(r.model, base=np.asarray(r.base), tcp=np.asarray(r.tcp))
+
+    def frame_pose(self, name: str | None) -> FloatArray:
+        """``T_world_frame`` of a named work frame (eq. 1); the world frame for None."""
+        if name is None:
+            return np.eye(4)
+        for f in self.doc.frames:
+            if f.name == name:
+                return frame_from_points(*f.points)
+        raise ProjectError(f"no frame named {name!r}; frames: {', '.join(f.name for f in self.doc.frames) or 'none'}")
+
+    # -- paths and targets ---------------------------------------------------------------------
+
+    def path_doc(self, name: str) -> PathDoc:
+        """The path document of a named path."""
+        for p in self.doc.paths:
+            if p.name == name:
+                return p
+        raise ProjectError(f"no path named {name!r}; paths: {', '.join(p.name for p in self.doc.paths) or 'none'}")
+
+    def build_path(self, name: str) -> Path:
+        """The library :class:`~cadpath.path.targets.Path` of a named path."""
+        doc = self.path_doc(name)
+        try:
+            return Path([segment_from_doc(s) for s in doc.segments], name=doc.name)
+        except CadpathError as err:
+            raise ProjectError(f"path {name!r}: {err}") from err
+
+    def targets(self, name: str) -> Targets:
+        """World targets of a named path, with ``"orientation": "surface"`` segments applied."""
+        doc = self.path_doc(name)
+        path = self.build_path(name)
+        try:
+            targets = path.discretize()
+        except CadpathError as err:
+            raise ProjectError(f"path {name!r}: {err}") from err
+        surface = [i for i, s in enumerate(doc.segments) if s.orientation == "surface"]
+        if not surface:
+            return targets
+        return surface_oriented(targets, surface, self.cell())
+
+    def targets_in_frame(self, name: str) -> tuple[Targets, FloatArray]:
+        """Targets of a path expressed in its work frame (eqs 2-3), and ``T_world_frame``."""
+        world = self.targets(name)
+        frame = self.frame_pose(self.path_doc(name).frame)
+        poses = invert_pose(frame) @ world.poses
+        return Targets(poses, world.s, world.segment), frame
+
+
+def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targets:
+    """Replace the orientation of the given segments' targets: tool z along the inward surface normal.
+
+    The tool x axis stays as the key orientations give it (Slerp), projected onto the plane normal
+    to the new tool z, so the tool does not spin about its axis at the segment's ends.
+    """
+    idx = np.flatnonzero(np.isin(targets.segment, segments))
+    if idx.size == 0:
+        return targets
+    pos = targets.positions
+    _, normals, _ = cell.closest(pos[idx])
+    rot = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
+    quats = targets.quaternions
+    quats[idx] = quaternions_from_matrices(rot)
+    poses = poses_from(pos, quats)
+    poses.flags.writeable = False
+    return Targets(poses, targets.s, targets.segment)

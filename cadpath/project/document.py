@@ -1,0 +1,152 @@
+"""Reading, validating, migrating and atomically saving project documents (JSON)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+from pydantic import ValidationError
+
+from cadpath.errors import CadpathError
+from cadpath.project.schema import FORMAT, VERSION, ProjectDoc, reference_problems
+
+
+class ProjectError(CadpathError, ValueError):
+    """A project file that cannot be read: bad JSON, wrong format or version, invalid fields, bad paths."""
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(document)"
+
+
+def _short(value: Any) -> str:
+    text = json.dumps(value) if not isinstance(value, str) else repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def format_validation(err: ValidationError, source: str) -> str:
+    """One line per problem: ``source: field.path: message (got value)``."""
+    lines = []
+    for e in err.errors():
+        loc = _loc(tuple(p for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-after"))))
+        msg = e["msg"].removeprefix("Value error, ")
+        shown = e.get("input")
+        got = "" if e["type"] == "missing" or isinstance(shown, dict) else f" (got {_short(shown)})"
+        lines.append(f"{source}: {loc}: {msg}{got}")
+    return "\n".join(lines)
+
+
+def migrate(data: dict[str, Any], source: str) -> dict[str, Any]:
+    """Bring an older document up to :data:`VERSION`.
+
+    Version 0 (the drafts before the first release) named a segment's kind ``type``, called arcs
+    ``circular`` and gave the step in millimetres as ``step_mm``.
+    """
+    version = data.get("version")
+    if version == 0:
+        data = json.loads(json.dumps(data))
+        for path in data.get("paths", []):
+            for seg in path.get("segments", []):
+                if "type" in seg:
+                    seg["kind"] = seg.pop("type")
+                if seg.get("kind") == "circular":
+                    seg["kind"] = "arc"
+                if "step_mm" in seg:
+                    seg["step"] = float(seg.pop("step_mm")) / 1000.0
+        data["version"] = 1
+    return data
+
+
+def parse_project(data: Any, source: str = "project") -> ProjectDoc:
+    """Validate a decoded JSON document, migrating older versions.
+
+    Raises:
+        ProjectError: wrong format name, newer or unknown version, or invalid fields (each given
+            by its path, e.g. ``paths[0].segments[1].step``).
+    """
+    if not isinstance(data, dict):
+        raise ProjectError(f"{source}: a project is a JSON object, got {type(data).__name__}")
+    if data.get("format") != FORMAT:
+        raise ProjectError(f"{source}: format must be {FORMAT!r}, got {data.get('format')!r}")
+    version = data.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 0:
+        raise ProjectError(f"{source}: version must be a whole number from 0 to {VERSION}, got {version!r}")
+    if version > VERSION:
+        raise ProjectError(
+            f"{source}: project format version {version} is newer than this cadpath reads (up to {VERSION}); "
+            "upgrade cadpath to open it"
+        )
+    try:
+        doc = ProjectDoc.model_validate(migrate(data, source))
+    except ValidationError as err:
+        raise ProjectError(format_validation(err, source)) from None
+    problems = reference_problems(doc)
+    if problems:
+        raise ProjectError("\n".join(f"{source}: {p}" for p in problems))
+    return doc
+
+
+def read_project(path: str | Path) -> ProjectDoc:
+    """Read and validate a project file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ProjectError(f"{p}: no such project file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ProjectError(f"{p}: cannot be read ({err})") from err
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ProjectError(f"{p.name}: not valid JSON: {err.msg} at line {err.lineno}, column {err.colno}") from None
+    return parse_project(data, p.name)
+
+
+def dump_project(doc: ProjectDoc) -> str:
+    """The document as stable, diff-friendly JSON text (2-space indent, trailing newline)."""
+    return json.dumps(doc.model_dump(mode="json", exclude_none=True), indent=2) + "\n"
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write ``text`` beside ``path``, flush it to disk, then rename over ``path``.
+
+    A crash at any point leaves either the old file or the new one, never a mix.
+    """
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_project(doc: ProjectDoc, path: str | Path) -> None:
+    """Save a document atomically (see :func:`write_atomic`)."""
+    write_atomic(path, dump_project(doc))
+
+
+def resolve_mesh(folder: str | Path, mesh: str) -> Path:
+    """The file a cell part's ``mesh`` names, relative to the project folder.
+
+    Raises:
+        ProjectError: an absolute path, or one that leaves the project folder.
+    """
+    rel = PurePosixPath(mesh.replace("\\", "/"))
+    if rel.is_absolute() or (len(mesh) > 1 and mesh[1] == ":"):
+        raise ProjectError(f"mesh path {mesh!r} is absolute; give it relative to the project file")
+    root = Path(folder).resolve()
+    full = (root / Path(*rel.parts)).resolve()
+    if not full.is_relative_to(root):
+        raise ProjectError(f"mesh path {mesh!r} leaves the project folder; keep meshes inside it")
+    return full

@@ -1,0 +1,159 @@
+"""The project document's schema (pydantic), version 1.
+
+Points are in the world frame [m]; poses are 4x4 row lists; quaternions are ``wxyz``. Every model
+forbids unknown fields, so a typo is an error with the field's path rather than silently ignored.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Final, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+FORMAT: Final = "cadpath-project"
+VERSION: Final = 1
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
+Row4 = Annotated[list[float], Field(min_length=4, max_length=4)]
+Matrix4 = Annotated[list[Row4], Field(min_length=4, max_length=4)]
+Name = Annotated[str, Field(min_length=1, max_length=100, pattern=r"^[^\x00-\x1f]+$")]
+
+
+def _identity() -> list[list[float]]:
+    return np.eye(4).tolist()
+
+
+def _check_rigid(pose: list[list[float]]) -> list[list[float]]:
+    m = np.asarray(pose, dtype=np.float64)
+    if not np.all(np.isfinite(m)):
+        raise ValueError("must be finite numbers")
+    r = m[:3, :3]
+    if (
+        np.max(np.abs(r.T @ r - np.eye(3))) > 1e-6
+        or np.linalg.det(r) < 0
+        or np.max(np.abs(m[3] - [0, 0, 0, 1])) > 1e-12
+    ):
+        raise ValueError("must be a rigid pose: an orthonormal rotation (det +1) and a last row of 0 0 0 1")
+    return pose
+
+
+def _check_finite(values: list[list[float]]) -> list[list[float]]:
+    if not np.all(np.isfinite(np.asarray(values, dtype=np.float64))):
+        raise ValueError("must be finite numbers")
+    return values
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class CellPartDoc(_Model):
+    """A mesh of the cell placed in the world."""
+
+    name: Name
+    mesh: str = Field(min_length=1, description="mesh file, relative to the project file")
+    units: Literal["m", "mm", "cm", "in"] = "m"
+    pose: Matrix4 = Field(default_factory=_identity, description="T_world_part")
+    color: Annotated[list[int], Field(min_length=3, max_length=3)] | None = None
+
+    _rigid = field_validator("pose")(_check_rigid)
+
+
+class FrameDoc(_Model):
+    """A work frame by three points (eq. 1): origin, a point on +x, a point in the +xOy half-plane."""
+
+    name: Name
+    points: Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+
+    @field_validator("points")
+    @classmethod
+    def _frame_rules(cls, points: list[list[float]]) -> list[list[float]]:
+        from cadpath.path.frames import frame_from_points
+
+        _check_finite(points)
+        frame_from_points(*points)  # raises GeometryError (a ValueError) with the rule broken
+        return points
+
+
+class RobotDoc(_Model):
+    """The robot model and its placement."""
+
+    model: Literal["ur3", "ur5", "ur10"] = "ur5"
+    base: Matrix4 = Field(default_factory=_identity, description="T_world_base")
+    tcp: Matrix4 = Field(default_factory=_identity, description="T_flange_tool")
+
+    _rigid = field_validator("base", "tcp")(_check_rigid)
+
+
+class SegmentDoc(_Model):
+    """One path segment; see :mod:`cadpath.path.segments`."""
+
+    kind: Literal["linear", "arc", "nagata"]
+    points: Annotated[list[Vec3], Field(min_length=2, max_length=3)]
+    normals: Annotated[list[Vec3], Field(min_length=2, max_length=2)] | None = None
+    step: float = Field(default=0.005, gt=0.0, le=10.0, description="k [m]")
+    spacing: Literal["paper", "uniform"] = "paper"
+    orientations: Annotated[list[Quat], Field(min_length=1, max_length=3)] | None = None
+    orientation: Literal["slerp", "surface"] = "slerp"
+
+    _finite = field_validator("points", "normals", "orientations")(lambda v: v if v is None else _check_finite(v))
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SegmentDoc:
+        n = len(self.points)
+        if self.kind == "linear" and n != 2:
+            raise ValueError(f"a linear segment takes 2 points, got {n}")
+        if self.kind == "arc" and n != 3:
+            raise ValueError(f"an arc segment takes 3 points, got {n}")
+        if self.kind == "nagata" and n == 2 and self.normals is None:
+            raise ValueError("a two-point nagata segment needs 'normals' at its two points")
+        if self.normals is not None and not (self.kind == "nagata" and n == 2):
+            raise ValueError("'normals' belong to a two-point nagata segment only")
+        if self.orientations is not None and len(self.orientations) not in (1, n):
+            raise ValueError(f"'orientations' takes 1 or {n} quaternions (one per point), got {len(self.orientations)}")
+        return self
+
+
+class PathDoc(_Model):
+    """A named path of continuous segments, exported in a work frame."""
+
+    name: Name
+    frame: Name | None = Field(default=None, description="work frame the targets are expressed in on export")
+    segments: list[SegmentDoc] = Field(default_factory=list)
+
+
+class ProjectDoc(_Model):
+    """The whole project document."""
+
+    format: Literal["cadpath-project"] = FORMAT
+    version: Literal[1] = VERSION
+    cell: list[CellPartDoc] = Field(default_factory=list)
+    frames: list[FrameDoc] = Field(default_factory=list)
+    robot: RobotDoc = Field(default_factory=RobotDoc)
+    paths: list[PathDoc] = Field(default_factory=list)
+
+
+def reference_problems(doc: ProjectDoc) -> list[str]:
+    """Cross-field problems as ``field.path: message`` lines: repeated names, unknown frames."""
+    problems = []
+    named = {
+        "cell": [c.name for c in doc.cell],
+        "frames": [f.name for f in doc.frames],
+        "paths": [p.name for p in doc.paths],
+    }
+    for what, names in named.items():
+        seen: dict[str, int] = {}
+        for i, name in enumerate(names):
+            if name in seen:
+                problems.append(
+                    f"{what}[{i}].name: {name!r} is already used by {what}[{seen[name]}]; names must be unique"
+                )
+            seen.setdefault(name, i)
+    frames = {f.name for f in doc.frames}
+    for i, p in enumerate(doc.paths):
+        if p.frame is not None and p.frame not in frames:
+            known = ", ".join(sorted(frames)) or "none defined"
+            problems.append(f"paths[{i}].frame: {p.frame!r} is not a frame of this project ({known})")
+    return problems
