@@ -77,8 +77,8 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
+def build_parser(return_subparsers: bool = False) -> Any:
+    """The argument parser with every library subcommand (and its subparsers, to add more)."""
     parser = argparse.ArgumentParser(prog="cadpath", description="Robot paths from CAD: discretize, check, export.")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="discretize the bundled demo path and print its summary")
@@ -98,12 +98,17 @@ def build_parser() -> argparse.ArgumentParser:
     reach.add_argument("--no-collisions", action="store_true", help="skip collision checking")
     reach.add_argument("--max-rows", type=int, default=20, help="failing targets listed per path (default 20)")
     reach.set_defaults(func=_cmd_reach)
-    return parser
+    return (parser, sub) if return_subparsers else parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    return run(build_parser(), argv)
+
+
+def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` with ``parser`` and run the chosen command; returns the exit code."""
+    args = parser.parse_args(argv)
     try:
         code: int = args.func(args)
     except CadpathError as err:

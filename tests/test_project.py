@@ -206,7 +206,9 @@ def test_demo_assets_are_what_the_script_generates(tmp_path):
     import subprocess
     import sys
 
-    subprocess.run([sys.executable, str(ROOT / "scripts" / "make_demo_cell.py"), str(tmp_path)], check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "make_demo_cell.py"), str(tmp_path)], check=True, capture_output=True
+    )
     assert (tmp_path / "project.json").read_text() == DEMO.read_text()
     for name in ("table.stl", "workpiece.stl"):
         assert (tmp_path / "meshes" / name).read_bytes() == (DEMO.parent / "meshes" / name).read_bytes()

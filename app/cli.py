@@ -1,0 +1,37 @@
+"""The ``cadpath`` console script: the library's commands plus ``cadpath studio``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from cadpath.cli import build_parser, run
+
+DEMO_PROJECT = Path(__file__).resolve().parents[1] / "assets" / "demo" / "project.json"
+
+
+def _cmd_studio(args: argparse.Namespace) -> int:
+    from app.studio import run_studio
+
+    run_studio(args.project or DEMO_PROJECT, host=args.host, port=args.port)
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p, sub = build_parser(return_subparsers=True)
+    studio = sub.add_parser("studio", help="open the browser studio on a project (the demo project by default)")
+    studio.add_argument("project", nargs="?", help="project JSON file (default: the bundled demo)")
+    studio.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
+    studio.add_argument("--port", type=int, default=8080)
+    studio.set_defaults(func=_cmd_studio)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(parser(), argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,203 @@
+"""Drawing the studio's document in the viser scene: cell, frames, paths, targets, robot."""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.state import StudioState, colors_for
+from cadpath.path.orientation import quaternions_from_matrices
+
+#: Most orientation triads drawn per path; more targets are subsampled evenly.
+MAX_TRIADS = 250
+PART_COLORS = [(160, 160, 165), (90, 100, 120), (196, 150, 96), (120, 160, 200), (180, 120, 120)]
+
+
+def _wxyz_pos(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return quaternions_from_matrices(pose[None, :3, :3])[0], pose[:3, 3]
+
+
+class SceneView:
+    """Owns the scene handles and redraws them from the state."""
+
+    def __init__(self, server: viser.ViserServer, state: StudioState, on_click: Any) -> None:
+        self.server, self.state, self.on_click = server, state, on_click
+        self.color_mode = "segment kind"
+        self.cell_key: str | None = None
+        self.robot_key: str | None = None
+        self.urdf: Any = None
+        self.robot_frame: Any = None
+        self.cell_nodes: list[Any] = []
+        self.path_nodes: dict[str, list[Any]] = {}
+        self.frame_nodes: list[Any] = []
+        self.key_nodes: list[Any] = []
+        self.gizmo: Any = None
+        self.selected_key: tuple[str, int, int] | None = None
+        self.on_key_moved: Any = None
+        scene = server.scene
+        scene.configure_environment_map(None)
+        scene.set_up_direction("+z")
+        scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.3, 0.0, -0.041))
+        scene.add_frame("/world", axes_length=0.1, axes_radius=0.003)
+
+    # -- cell --------------------------------------------------------------------------------
+
+    def draw_cell(self) -> None:
+        doc = self.state.doc
+        key = str([c.model_dump_json() for c in doc.cell])
+        if key == self.cell_key:
+            return
+        for node in self.cell_nodes:
+            node.remove()
+        self.cell_nodes = []
+        cell = self.state.project.cell()
+        for i, part_doc in enumerate(doc.cell):
+            part = cell.parts[part_doc.name]
+            mesh = part.world_mesh
+            rgb = part_doc.color or PART_COLORS[i % len(PART_COLORS)]
+            color = (int(rgb[0]), int(rgb[1]), int(rgb[2]))
+            handle = self.server.scene.add_mesh_simple(
+                f"/cell/{part_doc.name}",
+                np.asarray(mesh.vertices, dtype=np.float32),
+                np.asarray(mesh.faces, dtype=np.uint32),
+                color=color,
+            )
+            handle.on_click(self.on_click)
+            self.cell_nodes.append(handle)
+        self.cell_key = key
+
+    # -- frames ------------------------------------------------------------------------------
+
+    def draw_frames(self) -> None:
+        for node in self.frame_nodes:
+            node.remove()
+        self.frame_nodes = []
+        for f in self.state.doc.frames:
+            pose = self.state.project.frame_pose(f.name)
+            wxyz, pos = _wxyz_pos(pose)
+            self.frame_nodes.append(
+                self.server.scene.add_frame(
+                    f"/frames/{f.name}", wxyz=wxyz, position=pos, axes_length=0.06, axes_radius=0.002
+                )
+            )
+            self.frame_nodes.append(
+                self.server.scene.add_label(f"/frames/{f.name}/label", f.name, position=(0.0, 0.0, 0.02))
+            )
+        pending = self.state.pending
+        for i, p in enumerate(pending):
+            self.frame_nodes.append(
+                self.server.scene.add_icosphere(f"/pending/{i}", radius=0.004, color=(255, 60, 60), position=p.point)
+            )
+
+    # -- paths -------------------------------------------------------------------------------
+
+    def draw_paths(self) -> None:
+        names = set(self.state.path_names())
+        for name in list(self.path_nodes):
+            for node in self.path_nodes.pop(name):
+                node.remove()
+        for name in names:
+            self._draw_path(name)
+        self._draw_keys()
+
+    def _draw_path(self, name: str) -> None:
+        d = self.state.derived(name)
+        nodes: list[Any] = []
+        self.path_nodes[name] = nodes
+        if d is None:
+            return
+        t = d.targets
+        report = self.state.reach(name, compute=False)
+        reasons = report.reason if report is not None else None
+        full = max(1e-4, float(np.max(np.abs(d.deviation))))
+        colors = colors_for(self.color_mode, d.kinds, t.segment, d.deviation, reasons, full)
+        pos = t.positions.astype(np.float32)
+        base = f"/paths/{name}"
+        if len(pos) > 1:
+            seg_pts = np.stack([pos[:-1], pos[1:]], axis=1)
+            seg_col = np.stack([colors[:-1], colors[1:]], axis=1)
+            nodes.append(self.server.scene.add_line_segments(f"{base}/line", seg_pts, seg_col, thickness=2.0))
+        nodes.append(
+            self.server.scene.add_point_cloud(f"{base}/targets", pos, colors, point_size=0.003, point_shape="circle")
+        )
+        pick = np.unique(np.linspace(0, len(t) - 1, min(len(t), MAX_TRIADS)).round().astype(int))
+        nodes.append(
+            self.server.scene.add_batched_axes(
+                f"{base}/triads", t.quaternions[pick], t.positions[pick], axes_length=0.012, axes_radius=0.0007
+            )
+        )
+
+    def _draw_keys(self) -> None:
+        for node in self.key_nodes:
+            node.remove()
+        self.key_nodes = []
+        name = self.state.selected_path
+        if name is None:
+            return
+        for p in self.state.doc.paths:
+            if p.name != name:
+                continue
+            for si, seg in enumerate(p.segments):
+                for ki, point in enumerate(seg.points):
+                    if si > 0 and ki == 0:
+                        continue  # a junction is drawn once, as the end of the previous segment
+                    handle = self.server.scene.add_icosphere(
+                        f"/keys/{si}_{ki}", radius=0.0035, color=(255, 255, 255), position=np.asarray(point)
+                    )
+                    handle.on_click(partial(self._select_key, name, si, ki))
+                    self.key_nodes.append(handle)
+
+    def _select_key(self, name: str, segment: int, index: int, event: Any) -> None:
+        self.selected_key = (name, segment, index)
+        point = self.state._path(self.state.doc, name).segments[segment].points[index]
+        if self.gizmo is not None:
+            self.gizmo.remove()
+        self.gizmo = self.server.scene.add_transform_controls(
+            "/gizmo", scale=0.08, disable_rotations=True, position=np.asarray(point)
+        )
+
+        @self.gizmo.on_drag_end
+        def _(_: Any) -> None:
+            if self.on_key_moved is not None and self.selected_key is not None:
+                self.on_key_moved(self.selected_key, np.asarray(self.gizmo.position))
+
+    # -- robot -------------------------------------------------------------------------------
+
+    def draw_robot(self, q: np.ndarray | None = None) -> None:
+        r = self.state.doc.robot
+        key = r.model
+        wxyz, pos = _wxyz_pos(np.asarray(r.base))
+        if key != self.robot_key:
+            if self.urdf is not None:
+                self.urdf.remove()
+                self.robot_frame.remove()
+            self.robot_frame = self.server.scene.add_frame("/robot", wxyz=wxyz, position=pos, show_axes=False)
+            self.urdf = _load_urdf(self.server, r.model)
+            self.robot_key = key
+        self.robot_frame.wxyz, self.robot_frame.position = wxyz, pos
+        if q is not None:
+            self.urdf.update_cfg(np.asarray(q, dtype=np.float64))
+
+    def redraw(self) -> None:
+        self.draw_cell()
+        self.draw_frames()
+        self.draw_paths()
+
+
+def _load_urdf(server: viser.ViserServer, model: str) -> Any:
+    import yourdfpy
+    from viser.extras import ViserUrdf
+
+    from cadpath.robot.models import share_dir, spec
+
+    root = share_dir()
+    urdf = yourdfpy.URDF.load(
+        str(root / spec(model).urdf),
+        filename_handler=lambda fname: fname.replace("package://", str(root) + "/"),
+        load_meshes=True,
+        build_scene_graph=True,
+    )
+    return ViserUrdf(server, urdf, root_node_name="/robot")

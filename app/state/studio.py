@@ -1,0 +1,519 @@
+"""The studio's state: one project document, undo/redo, picking modes and derived results.
+
+Every change goes through :meth:`StudioState.commit`: the new document is built and discretized
+first, and only if that succeeds does it replace the old one, so the document is never left
+half-changed. Derived results (targets, deviation, reachability) are cached on the document's
+JSON text, so an edit recomputes only what it changed.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from cadpath.cell import MESH_FORMATS, CellError, load_mesh
+from cadpath.errors import CadpathError
+from cadpath.path.circle import circle_from_points
+from cadpath.path.deviation import segment_deviation
+from cadpath.path.frames import frame_from_points
+from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
+from cadpath.path.targets import Targets
+from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
+from cadpath.project.schema import CellPartDoc, FrameDoc, PathDoc, SegmentDoc
+
+MODES = ("off", "frame", "linear", "circular", "nagata3", "nagata_normals")
+MODE_LABELS = {
+    "off": "Off (view)",
+    "frame": "Frame",
+    "linear": "Linear",
+    "circular": "Circular",
+    "nagata3": "Nagata (3 points)",
+    "nagata_normals": "Nagata (surface normals)",
+}
+#: Picks each mode needs for a new path; one fewer when continuing from the path's end.
+PICKS = {"frame": 3, "linear": 2, "circular": 3, "nagata3": 3, "nagata_normals": 2}
+
+FRAME_RULES = (
+    "Pick three points: **1** the origin, **2** a point on the +x axis (not at the origin), "
+    "**3** a point in the +xOy half-plane (not on the x axis). z = x × (3 - 1), y = z × x."
+)
+
+#: Largest mesh upload [bytes].
+MAX_UPLOAD = 50 * 1024 * 1024
+
+
+class StudioError(CadpathError, ValueError):
+    """An action the studio refuses; the message says why and what to do."""
+
+
+@dataclass(frozen=True)
+class Pick:
+    """A picked surface point."""
+
+    point: NDArray[np.float64]
+    """World frame [m], shape (3,)."""
+    normal: NDArray[np.float64]
+    """Outward unit surface normal, shape (3,)."""
+    part: str
+
+
+@dataclass
+class Derived:
+    """Results derived from one path of one document version."""
+
+    targets: Targets
+    kinds: list[str]
+    deviation: NDArray[np.float64]
+    """Distance of each target from its intended curve [m], shape (N,)."""
+    deviation_percent: NDArray[np.float64]
+    """Radial deviation in % of the radius for arc and three-point Nagata targets, else 0."""
+
+
+@dataclass
+class StudioState:
+    """The studio document with history, picking and derived results."""
+
+    project: Project
+    recovery_path: FilePath | None = None
+    mode: str = "off"
+    selected_path: str | None = None
+    step: float = 0.005
+    spacing: str = "paper"
+    orientation: str = "slerp"
+    pending: list[Pick] = field(default_factory=list)
+    history: list[str] = field(default_factory=list)
+    future: list[str] = field(default_factory=list)
+    listeners: list[Callable[[], None]] = field(default_factory=list)
+    lock: threading.RLock = field(default_factory=threading.RLock)
+
+    def __post_init__(self) -> None:
+        self._derived: dict[str, tuple[str, Derived]] = {}
+        self._reach: dict[str, tuple[str, Any]] = {}
+        self._robot: tuple[str, Any, Any] | None = None
+        if self.selected_path is None and self.project.doc.paths:
+            self.selected_path = self.project.doc.paths[0].name
+
+    @classmethod
+    def open(cls, path: str | FilePath, recovery_path: str | FilePath | None = None) -> StudioState:
+        project = Project.open(path)
+        rec = FilePath(recovery_path) if recovery_path else FilePath(path).with_suffix(".recovery.json")
+        return cls(project, rec)
+
+    @property
+    def doc(self) -> ProjectDoc:
+        return self.project.doc
+
+    # -- document changes ------------------------------------------------------------------
+
+    def _notify(self) -> None:
+        for listener in list(self.listeners):
+            listener()
+
+    def commit(self, new_doc: ProjectDoc, *, select: str | None = None) -> None:
+        """Replace the document after checking that every path still discretizes."""
+        with self.lock:
+            checked = parse_project(new_doc.model_dump(mode="json"), "the edited project")
+            candidate = Project(
+                checked,
+                self.project.folder,
+                self.project.path,
+                self.project._cell if checked.cell == self.doc.cell else None,
+            )
+            for p in checked.paths:
+                if p.segments:
+                    candidate.targets(p.name)
+            self.history.append(dump_project(self.doc))
+            self.future.clear()
+            self.project = candidate
+            if select is not None:
+                self.selected_path = select
+            if self.selected_path not in {p.name for p in checked.paths}:
+                self.selected_path = checked.paths[0].name if checked.paths else None
+            self._autosave()
+        self._notify()
+
+    def _edit(self) -> ProjectDoc:
+        return self.doc.model_copy(deep=True)
+
+    def _restore(self, text: str) -> None:
+        import json
+
+        doc = parse_project(json.loads(text), "history")
+        cell = self.project._cell if doc.cell == self.doc.cell else None
+        self.project = Project(doc, self.project.folder, self.project.path, cell)
+        if self.selected_path not in {p.name for p in doc.paths}:
+            self.selected_path = doc.paths[0].name if doc.paths else None
+        self.pending.clear()
+        self._autosave()
+
+    def undo(self) -> None:
+        with self.lock:
+            if not self.history:
+                raise StudioError("nothing to undo")
+            self.future.append(dump_project(self.doc))
+            self._restore(self.history.pop())
+        self._notify()
+
+    def redo(self) -> None:
+        with self.lock:
+            if not self.future:
+                raise StudioError("nothing to redo")
+            self.history.append(dump_project(self.doc))
+            self._restore(self.future.pop())
+        self._notify()
+
+    def _autosave(self) -> None:
+        if self.recovery_path is not None:
+            write_atomic(self.recovery_path, dump_project(self.doc))
+
+    # -- paths -------------------------------------------------------------------------------
+
+    def path_names(self) -> list[str]:
+        return [p.name for p in self.doc.paths]
+
+    def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc:
+        for p in doc.paths:
+            if p.name == name:
+                return p
+        raise StudioError(f"no path named {name!r}; create one with 'New path'")
+
+    def new_path(self, name: str | None = None) -> str:
+        names = set(self.path_names())
+        if name is None:
+            i = 1
+            while f"path{i}" in names:
+                i += 1
+            name = f"path{i}"
+        if name in names:
+            raise StudioError(f"a path named {name!r} exists already; choose another name")
+        doc = self._edit()
+        frame = doc.frames[0].name if doc.frames else None
+        doc.paths.append(PathDoc(name=name, frame=frame, segments=[]))
+        self.pending.clear()
+        self.commit(doc, select=name)
+        return name
+
+    def rename_path(self, old: str, new: str) -> None:
+        new = new.strip()
+        if not new:
+            raise StudioError("a path name cannot be empty")
+        if new != old and new in self.path_names():
+            raise StudioError(f"a path named {new!r} exists already")
+        doc = self._edit()
+        self._path(doc, old).name = new
+        self.commit(doc, select=new)
+
+    def delete_path(self, name: str) -> None:
+        doc = self._edit()
+        doc.paths = [p for p in doc.paths if p.name != name]
+        self.commit(doc)
+
+    def delete_last_segment(self, name: str) -> None:
+        doc = self._edit()
+        path = self._path(doc, name)
+        if not path.segments:
+            raise StudioError(f"path {name!r} has no segments")
+        path.segments.pop()
+        self.commit(doc)
+
+    def select(self, name: str) -> None:
+        self._path(self.doc, name)
+        self.selected_path = name
+        self.pending.clear()
+        self._notify()
+
+    def set_segment_options(
+        self, *, step: float | None = None, spacing: str | None = None, orientation: str | None = None
+    ) -> None:
+        """Set step k [m], spacing or orientation mode for new segments and the selected path's."""
+        if step is not None and not (np.isfinite(step) and 0.0 < step <= 10.0):
+            raise StudioError(f"step must be between 0 and 10 m, got {step!r}")
+        if spacing is not None and spacing not in ("paper", "uniform"):
+            raise StudioError(f"spacing must be 'paper' or 'uniform', got {spacing!r}")
+        if orientation is not None and orientation not in ("slerp", "surface"):
+            raise StudioError(f"orientation must be 'slerp' or 'surface', got {orientation!r}")
+        if self.selected_path is not None:
+            doc = self._edit()
+            for seg in self._path(doc, self.selected_path).segments:
+                if step is not None:
+                    seg.step = float(step)
+                if spacing is not None:
+                    seg.spacing = spacing  # type: ignore[assignment]
+                if orientation is not None:
+                    seg.orientation = orientation  # type: ignore[assignment]
+            self.commit(doc)
+        self.step = float(step) if step is not None else self.step
+        self.spacing = spacing or self.spacing
+        self.orientation = orientation or self.orientation
+
+    def move_key_point(self, name: str, segment: int, index: int, position: Any) -> None:
+        """Move a key point; a junction point moves in both segments that share it."""
+        p = np.asarray(position, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise StudioError(f"a key point needs three finite coordinates, got {position!r}")
+        doc = self._edit()
+        segs = self._path(doc, name).segments
+        if not (0 <= segment < len(segs)) or not (0 <= index < len(segs[segment].points)):
+            raise StudioError(f"path {name!r} has no key point {index} in segment {segment}")
+        segs[segment].points[index] = p.tolist()
+        last = len(segs[segment].points) - 1
+        if index == last and segment + 1 < len(segs):
+            segs[segment + 1].points[0] = p.tolist()
+        if index == 0 and segment > 0:
+            segs[segment - 1].points[-1] = p.tolist()
+        normals = segs[segment].normals
+        if normals is not None and index in (0, last):
+            normals[0 if index == 0 else 1] = self.project.cell().surface_normals(p[None])[0].tolist()
+        self.commit(doc)
+
+    # -- picking -----------------------------------------------------------------------------
+
+    def set_mode(self, mode: str) -> None:
+        if mode not in MODES:
+            raise StudioError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        self.mode = mode
+        self.pending.clear()
+        self._notify()
+
+    def picks_needed(self) -> int:
+        """How many more picks the current mode needs."""
+        if self.mode == "off":
+            return 0
+        need = PICKS[self.mode]
+        if self.mode != "frame" and self._continues():
+            need -= 1
+        return need - len(self.pending)
+
+    def _continues(self) -> bool:
+        if self.selected_path is None:
+            return False
+        return bool(self._path(self.doc, self.selected_path).segments)
+
+    def pick_ray(self, origin: Any, direction: Any) -> str:
+        """Pick with a click ray (world frame); returns what happened, for the status line."""
+        hit = self.project.cell().pick(origin, direction)
+        if hit is None:
+            raise StudioError("the click hit no part of the cell; click on a mesh")
+        normal = self.project.cell().surface_normals(hit.point[None])[0]
+        return self.pick(Pick(hit.point, normal, hit.part))
+
+    def pick(self, pick: Pick) -> str:
+        """Add a picked point in the current mode; completes the action when enough points are in."""
+        with self.lock:
+            if self.mode == "off":
+                return f"picked {pick.part} at {np.round(pick.point * 1e3, 2).tolist()} mm (choose a mode to build)"
+            self.pending.append(pick)
+            if self.picks_needed() > 0:
+                return f"{MODE_LABELS[self.mode]}: point {len(self.pending)} on {pick.part}; {self.picks_needed()} more"
+            picks, self.pending = self.pending, []
+            if self.mode == "frame":
+                return self._make_frame(picks)
+            return self._make_segment(picks)
+
+    def _make_frame(self, picks: list[Pick]) -> str:
+        pts = [p.point for p in picks]
+        try:
+            frame_from_points(*pts)
+        except CadpathError as err:
+            raise StudioError(f"frame refused: {err}") from err
+        doc = self._edit()
+        names = {f.name for f in doc.frames}
+        i = 1
+        while f"wobj{i}" in names:
+            i += 1
+        doc.frames.append(FrameDoc(name=f"wobj{i}", points=[p.tolist() for p in pts]))
+        self.commit(doc)
+        return f"frame wobj{i} added"
+
+    def _make_segment(self, picks: list[Pick]) -> str:
+        if self.selected_path is None:
+            self.new_path()
+        doc = self._edit()
+        path = self._path(doc, self.selected_path)
+        points = [p.point for p in picks]
+        normals = [p.normal for p in picks]
+        if path.segments:
+            start = np.asarray(path.segments[-1].points[-1])
+            points.insert(0, start)
+            normals.insert(0, self.project.cell().surface_normals(start[None])[0])
+        kind = {"linear": "linear", "circular": "arc", "nagata3": "nagata", "nagata_normals": "nagata"}[self.mode]
+        quats = quaternions_from_matrices(
+            rotations_from_approach(-np.array(normals), np.tile([1.0, 0.0, 0.0], (len(points), 1)))
+        )
+        seg = SegmentDoc(
+            kind=kind,  # type: ignore[arg-type]
+            points=[p.tolist() for p in points],
+            normals=[n.tolist() for n in normals] if self.mode == "nagata_normals" else None,
+            step=self.step,
+            spacing=self.spacing,  # type: ignore[arg-type]
+            orientations=[q.tolist() for q in quats],
+            orientation=self.orientation,  # type: ignore[arg-type]
+        )
+        path.segments.append(seg)
+        try:
+            self.commit(doc)
+        except CadpathError as err:
+            raise StudioError(f"{MODE_LABELS[self.mode]} segment refused: {err}") from err
+        return f"{MODE_LABELS[self.mode]} segment added to {path.name!r}"
+
+    # -- derived results ---------------------------------------------------------------------
+
+    def derived(self, name: str) -> Derived | None:
+        """Targets and deviation of a path (None for a path without segments)."""
+        doc = self._path(self.doc, name)
+        if not doc.segments:
+            return None
+        key = doc.model_dump_json()
+        cached = self._derived.get(name)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        targets = self.project.targets(name)
+        path = self.project.build_path(name)
+        dev = np.zeros(len(targets))
+        pct = np.zeros(len(targets))
+        kinds = []
+        for i, seg in enumerate(path.segments):
+            idx = np.flatnonzero(targets.segment == i)
+            kinds.append("nagata (normals)" if seg.kind == "nagata" and len(seg.points) == 2 else seg.kind)
+            d = segment_deviation(seg, targets.positions[idx])
+            if d is None:  # a curve from surface normals stands for the surface: measure from it
+                closest, _, _ = self.project.cell().closest(targets.positions[idx])
+                d = np.linalg.norm(targets.positions[idx] - closest, axis=1)
+            elif len(seg.points) == 3:
+                pct[idx] = 100.0 * d / circle_from_points(*seg.points).radius
+            dev[idx] = d
+        result = Derived(targets, kinds, dev, pct)
+        self._derived[name] = (key, result)
+        return result
+
+    def robot(self) -> tuple[Any, Any]:
+        """The placed robot and its collision checker for the cell (cached on robot and cell)."""
+        from cadpath.reach import CollisionChecker
+
+        key = self.doc.robot.model_dump_json() + str([c.model_dump_json() for c in self.doc.cell])
+        if self._robot is None or self._robot[0] != key:
+            robot = self.project.robot()
+            self._robot = (key, robot, CollisionChecker(robot, self.project.cell().world_meshes()))
+        return self._robot[1], self._robot[2]
+
+    def reach(self, name: str, *, compute: bool = True) -> Any:
+        """The reachability report of a path (cached); None if not computed and ``compute`` is False."""
+        from cadpath.reach import check_reachability
+
+        d = self.derived(name)
+        if d is None:
+            return None
+        key = self._path(self.doc, name).model_dump_json() + self.doc.robot.model_dump_json()
+        cached = self._reach.get(name)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        if not compute:
+            return None
+        robot, checker = self.robot()
+        report = check_reachability(robot, d.targets, cell=checker)
+        self._reach[name] = (key, report)
+        return report
+
+    def stats(self, name: str) -> dict[str, float]:
+        """Target count, min/mean/max step [m] and max deviation [m] of a path."""
+        d = self.derived(name)
+        if d is None:
+            return {"targets": 0.0}
+        steps = d.targets.steps
+        return {
+            "targets": float(len(d.targets)),
+            "length": float(d.targets.s[-1]),
+            "step_min": float(steps.min()) if len(steps) else 0.0,
+            "step_mean": float(steps.mean()) if len(steps) else 0.0,
+            "step_max": float(steps.max()) if len(steps) else 0.0,
+            "deviation_max": float(np.max(np.abs(d.deviation))),
+            "deviation_percent_max": float(np.max(np.abs(d.deviation_percent))),
+        }
+
+    # -- robot -------------------------------------------------------------------------------
+
+    def set_robot(self, *, model: str | None = None, base: Any = None, tcp: Any = None) -> None:
+        doc = self._edit()
+        if model is not None:
+            doc.robot.model = model  # type: ignore[assignment]
+        if base is not None:
+            doc.robot.base = np.asarray(base, dtype=np.float64).tolist()
+        if tcp is not None:
+            doc.robot.tcp = np.asarray(tcp, dtype=np.float64).tolist()
+        try:
+            self.commit(doc)
+        except CadpathError as err:
+            raise StudioError(f"robot change refused: {err}") from err
+
+    # -- files -------------------------------------------------------------------------------
+
+    def save(self, path: str | FilePath | None = None) -> FilePath:
+        target = FilePath(path) if path else self.project.path
+        if target is None:
+            raise StudioError("choose a file name to save to")
+        if target.suffix != ".json":
+            raise StudioError(f"a project file ends in .json, got {target.name!r}")
+        target = target if target.is_absolute() else self.project.folder / target
+        if target.resolve().parent != self.project.folder.resolve():
+            raise StudioError("save the project beside its meshes, in the project folder")
+        self.project.save(target)
+        return target
+
+    def project_json(self) -> str:
+        return dump_project(self.doc)
+
+    def load_json(self, text: str, source: str = "uploaded project") -> None:
+        """Replace the document by a project given as JSON text (undoable)."""
+        import json
+
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise StudioError(f"{source}: not valid JSON ({err.msg} at line {err.lineno})") from None
+        doc = parse_project(data, source)
+        self.commit(doc)
+
+    def add_mesh(self, filename: str, content: bytes, units: str = "m") -> str:
+        """Add an uploaded mesh file to the cell (saved into the project's meshes folder)."""
+        name = FilePath(filename).name
+        suffix = FilePath(name).suffix.lower()
+        if suffix not in MESH_FORMATS:
+            raise StudioError(f"{name}: uploads must be one of {', '.join(MESH_FORMATS)}")
+        if len(content) > MAX_UPLOAD:
+            raise StudioError(
+                f"{name}: {len(content) / 1e6:.1f} MB is over the upload limit of {MAX_UPLOAD / 1e6:.0f} MB"
+            )
+        if not content:
+            raise StudioError(f"{name}: the file is empty")
+        folder = self.project.folder / "meshes"
+        folder.mkdir(exist_ok=True)
+        stem = FilePath(name).stem.replace(" ", "_") or "part"
+        part = stem
+        i = 2
+        while part in {c.name for c in self.doc.cell} or (folder / f"{part}{suffix}").exists():
+            part = f"{stem}_{i}"
+            i += 1
+        target = folder / f"{part}{suffix}"
+        tmp = folder / f".{part}{suffix}.upload"
+        tmp.write_bytes(content)
+        try:
+            mesh: trimesh.Trimesh = load_mesh(tmp.rename(target), units)
+        except CellError as err:
+            target.unlink(missing_ok=True)
+            raise StudioError(str(err).replace(target.name, name)) from err
+        doc = self._edit()
+        doc.cell.append(CellPartDoc(name=part, mesh=f"meshes/{target.name}", units=units))  # type: ignore[arg-type]
+        del mesh
+        try:
+            self.commit(doc)
+        except CadpathError:
+            target.unlink(missing_ok=True)
+            raise
+        return part

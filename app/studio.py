@@ -1,0 +1,355 @@
+"""The cadpath studio: a viser server on one project, with picking, panels and live results.
+
+The server's scene and GUI are shared by every connected browser tab, so an edit in one tab shows
+in all. Callbacks only read GUI values, call the state (``app.state``) and set handles; any error
+becomes a notification and leaves the document as it was.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from functools import wraps
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import viser
+import viser.uplot as uplot
+
+from app.scene import SceneView
+from app.state import COLOR_MODES, MODE_LABELS, MODES, StudioError, StudioState
+from app.state.studio import FRAME_RULES
+from cadpath.errors import CadpathError
+from cadpath.path.tables import table1_sections, table2_sections
+
+log = logging.getLogger("cadpath.studio")
+
+REASON_HELP = (
+    "**ok** green · **unreachable** red · **joint limit** orange · **singular** yellow · "
+    "**collision** magenta · **jump** blue · not checked grey"
+)
+
+
+def _tables_markdown() -> str:
+    rows = ["| section | steps | max error / r (computed) |", "|---|---|---|"]
+    for label, sections in (("arc", table1_sections()), ("parabola", table2_sections())):
+        for s in sections:
+            rows.append(
+                f"| {label} {s.name} ({s.angle_deg:.0f}°) | {len(s.points) - 1} | {s.profile.max_abs_percent:.4f} % |"
+            )
+    rows.append("")
+    rows.append(
+        "Computed from eqs 11-20; the printed Tables 1-2 (-6.8 %, 2.5 %, -12.5 %, 3.5 %) cannot be reproduced (see README)."
+    )
+    return "\n".join(rows)
+
+
+class Studio:
+    """The running studio: server, scene view and panels around one :class:`StudioState`."""
+
+    def __init__(self, state: StudioState, *, host: str = "127.0.0.1", port: int = 8080) -> None:
+        self.state = state
+        self.server = viser.ViserServer(host=host, port=port, label="cadpath studio")
+        self.server.gui.configure_theme(control_width="large", dark_mode=False)
+        self.server.initial_camera.position = (1.05, -0.75, 0.75)
+        self.server.initial_camera.look_at = (0.42, 0.0, 0.1)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+        self.status_text = "Ready."
+        self.q_path: np.ndarray | None = None
+        self.view = SceneView(self.server, state, self._guard(self._on_mesh_click))
+        self.view.on_key_moved = self._on_key_moved
+        self._build_gui()
+        state.listeners.append(self.refresh)
+        self.refresh()
+
+    # -- errors become notifications -----------------------------------------------------------
+
+    def _notify(self, client: Any, title: str, body: str, color: Any) -> None:
+        targets = [client] if client is not None else list(self.server.get_clients().values())
+        for c in targets:
+            c.add_notification(title, body, color=color, auto_close_seconds=8.0)
+
+    def _guard(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        @wraps(fn)
+        def wrapper(event: Any = None, *args: Any) -> Any:
+            client = getattr(event, "client", None)
+            try:
+                return fn(event, *args)
+            except CadpathError as err:
+                self._set_status(f"Refused: {err}")
+                self._notify(client, "Refused", str(err), "red")
+            except Exception as err:  # keep the studio alive; the document is untouched
+                log.error("studio callback failed: %s", traceback.format_exc())
+                self._notify(client, "Internal error", f"{type(err).__name__}: {err}", "red")
+            return None
+
+        return wrapper
+
+    def _set_status(self, text: str) -> None:
+        self.status_text = text
+        self.status.content = f"**Status:** {text}"
+
+    # -- GUI ---------------------------------------------------------------------------------
+
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        self.status = gui.add_markdown("**Status:** Ready.")
+        tabs = gui.add_tab_group()
+        g = self._guard
+
+        with tabs.add_tab("Build"):
+            self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), initial_value=MODE_LABELS["off"])
+            self.mode_help = gui.add_markdown("")
+            self.step_mm = gui.add_number(
+                "Step k (mm)", initial_value=self.state.step * 1e3, min=0.01, max=1000.0, step=0.1
+            )
+            self.spacing = gui.add_dropdown("Spacing", ("paper", "uniform"), initial_value=self.state.spacing)
+            self.orientation = gui.add_dropdown(
+                "Orientation", ("slerp", "surface"), initial_value=self.state.orientation
+            )
+            self.undo = gui.add_button("Undo")
+            self.redo = gui.add_button("Redo")
+            self.cancel = gui.add_button("Cancel picks")
+            self.delete_segment = gui.add_button("Delete last segment")
+        with tabs.add_tab("Paths"):
+            self.path_select = gui.add_dropdown("Path", tuple(self.state.path_names()) or ("(none)",))
+            self.new_path = gui.add_button("New path")
+            self.rename_text = gui.add_text("New name", initial_value="")
+            self.rename = gui.add_button("Rename path")
+            self.delete_path = gui.add_button("Delete path")
+            self.segments_md = gui.add_markdown("")
+        with tabs.add_tab("Targets"):
+            self.color_mode = gui.add_dropdown("Colour by", COLOR_MODES, initial_value="segment kind")
+            self.legend = gui.add_markdown("")
+            self.stats_md = gui.add_markdown("")
+            self.plot = gui.add_uplot(
+                data=(np.zeros(2), np.zeros(2)),
+                series=(
+                    uplot.Series(label="path length (mm)"),
+                    uplot.Series(label="deviation (% of r)", stroke="#c03090", width=2),
+                ),
+                title="Deviation from the intended curve",
+                aspect=1.6,
+            )
+            gui.add_markdown("**Nagata accuracy (Tables 1-2 setup)**\n\n" + _tables_markdown())
+        with tabs.add_tab("Robot"):
+            self.robot_model = gui.add_dropdown(
+                "Model", ("ur3", "ur5", "ur10"), initial_value=self.state.doc.robot.model
+            )
+            base = np.asarray(self.state.doc.robot.base)
+            self.base_xyz = gui.add_vector3("Base x y z (mm)", initial_value=tuple(base[:3, 3] * 1e3), step=1.0)
+            self.base_yaw = gui.add_number(
+                "Base yaw (deg)", initial_value=float(np.degrees(np.arctan2(base[1, 0], base[0, 0]))), step=1.0
+            )
+            self.tcp_z = gui.add_number(
+                "TCP length (mm)", initial_value=float(np.asarray(self.state.doc.robot.tcp)[2, 3] * 1e3), step=1.0
+            )
+            self.check = gui.add_button("Check reachability")
+            self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
+            self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
+            self.reach_md = gui.add_markdown("Not checked yet.")
+        with tabs.add_tab("File"):
+            self.save = gui.add_button("Save")
+            self.save_as_text = gui.add_text("Save as (file name)", initial_value="")
+            self.save_as = gui.add_button("Save as")
+            self.download = gui.add_button("Download project")
+            self.upload_project = gui.add_upload_button("Open project (JSON)", mime_type="application/json")
+            self.mesh_units = gui.add_dropdown("Mesh units", ("m", "mm", "cm", "in"), initial_value="mm")
+            self.upload_mesh = gui.add_upload_button("Add mesh to cell", mime_type="*/*")
+            self.file_md = gui.add_markdown("")
+
+        self.mode.on_update(g(self._on_mode))
+        self.step_mm.on_update(g(lambda e: self.state.set_segment_options(step=float(self.step_mm.value) / 1e3)))
+        self.spacing.on_update(g(lambda e: self.state.set_segment_options(spacing=self.spacing.value)))
+        self.orientation.on_update(g(lambda e: self.state.set_segment_options(orientation=self.orientation.value)))
+        self.undo.on_click(g(lambda e: self.state.undo()))
+        self.redo.on_click(g(lambda e: self.state.redo()))
+        self.cancel.on_click(g(lambda e: self.state.set_mode(self.state.mode)))
+        self.delete_segment.on_click(g(lambda e: self.state.delete_last_segment(self._selected())))
+        self.path_select.on_update(g(self._on_select_path))
+        self.new_path.on_click(g(lambda e: self.state.new_path()))
+        self.rename.on_click(g(lambda e: self.state.rename_path(self._selected(), self.rename_text.value)))
+        self.delete_path.on_click(g(lambda e: self.state.delete_path(self._selected())))
+        self.color_mode.on_update(g(self._on_color_mode))
+        self.robot_model.on_update(g(lambda e: self.state.set_robot(model=self.robot_model.value)))
+        self.base_xyz.on_update(g(self._on_base))
+        self.base_yaw.on_update(g(self._on_base))
+        self.tcp_z.on_update(g(self._on_tcp))
+        self.check.on_click(g(self._on_check))
+        self.scrub.on_update(g(self._on_scrub))
+        self.save.on_click(g(lambda e: self._saved(self.state.save())))
+        self.save_as.on_click(g(lambda e: self._saved(self.state.save(self.save_as_text.value.strip() or None))))
+        self.download.on_click(g(self._on_download))
+        self.upload_project.on_upload(g(self._on_upload_project))
+        self.upload_mesh.on_upload(g(self._on_upload_mesh))
+
+    def _selected(self) -> str:
+        if self.state.selected_path is None:
+            raise StudioError("no path selected; create one with 'New path'")
+        return self.state.selected_path
+
+    # -- callbacks ---------------------------------------------------------------------------
+
+    def _on_mesh_click(self, event: Any) -> None:
+        message = self.state.pick_ray(np.asarray(event.ray_origin), np.asarray(event.ray_direction))
+        self._set_status(message)
+        self.view.draw_frames()
+
+    def _on_mode(self, event: Any) -> None:
+        label = self.mode.value
+        mode = next(m for m in MODES if MODE_LABELS[m] == label)
+        self.state.set_mode(mode)
+
+    def _on_select_path(self, event: Any) -> None:
+        if self.path_select.value in self.state.path_names():
+            self.state.select(self.path_select.value)
+
+    def _on_color_mode(self, event: Any) -> None:
+        self.view.color_mode = self.color_mode.value
+        if self.color_mode.value == "reachability" and self.state.selected_path:
+            self.state.reach(self.state.selected_path)
+        self.refresh()
+
+    def _on_base(self, event: Any) -> None:
+        yaw = np.radians(float(self.base_yaw.value))
+        base = np.eye(4)
+        base[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+        base[:3, 3] = np.asarray(self.base_xyz.value, dtype=np.float64) / 1e3
+        self.state.set_robot(base=base)
+
+    def _on_tcp(self, event: Any) -> None:
+        tcp = np.asarray(self.state.doc.robot.tcp, dtype=np.float64).copy()
+        tcp[2, 3] = float(self.tcp_z.value) / 1e3
+        self.state.set_robot(tcp=tcp)
+
+    def _on_check(self, event: Any) -> None:
+        name = self._selected()
+        report = self.state.reach(name)
+        if report is None:
+            raise StudioError(f"path {name!r} has no targets to check")
+        self.color_mode.value = "reachability"  # type: ignore[misc]  # viser's dropdown setter is untyped
+        self.view.color_mode = "reachability"
+        self.refresh()
+        self._set_status(f"reachability of {name!r}: {report.fraction * 100:.1f} % of {len(report)} targets")
+
+    def _on_scrub(self, event: Any) -> None:
+        if self.q_path is not None and len(self.q_path):
+            i = int(np.clip(self.scrub.value, 0, len(self.q_path) - 1))
+            self.view.draw_robot(self.q_path[i])
+
+    def _on_key_moved(self, key: tuple[str, int, int], position: np.ndarray) -> None:
+        try:
+            self.state.move_key_point(*key, position)
+            self._set_status(f"moved key point {key[2]} of segment {key[1]}")
+        except CadpathError as err:
+            self._set_status(f"Refused: {err}")
+            self._notify(None, "Refused", str(err), "red")
+            self.refresh()
+
+    def _saved(self, path: Path) -> None:
+        self._set_status(f"saved {path.name}")
+        self.file_md.content = f"Saved to `{path}`"
+
+    def _on_download(self, event: Any) -> None:
+        name = self.state.project.path.name if self.state.project.path else "project.json"
+        event.client.send_file_download(name, self.state.project_json().encode("utf-8"))
+
+    def _on_upload_project(self, event: Any) -> None:
+        up = self.upload_project.value
+        self.state.load_json(up.content.decode("utf-8", errors="replace"), up.name)
+        self._set_status(f"opened {up.name}")
+
+    def _on_upload_mesh(self, event: Any) -> None:
+        up = self.upload_mesh.value
+        part = self.state.add_mesh(up.name, up.content, self.mesh_units.value)
+        self._set_status(f"added {up.name} to the cell as {part!r}")
+
+    # -- refresh -----------------------------------------------------------------------------
+
+    def refresh(self) -> None:
+        """Redraw the scene and update the panels from the state."""
+        state = self.state
+        names = state.path_names()
+        self.path_select.options = tuple(names) or ("(none)",)
+        if state.selected_path in names and self.path_select.value != state.selected_path:
+            self.path_select.value = state.selected_path  # type: ignore[misc]  # viser's dropdown setter is untyped
+        need = state.picks_needed()
+        help_text = f"**{MODE_LABELS[state.mode]}**"
+        if state.mode == "frame":
+            help_text += "\n\n" + FRAME_RULES
+        if state.mode != "off":
+            help_text += f"\n\nClick on a part: {need} more point{'s' if need != 1 else ''}."
+            if state.mode != "frame" and state._continues():
+                help_text += " The segment starts at the end of the selected path."
+        self.mode_help.content = help_text
+        name = state.selected_path
+        if name is not None and self.auto_check.value and state.derived(name) is not None:
+            state.reach(name)
+        self.view.redraw()
+        self._refresh_panels(name)
+
+    def _refresh_panels(self, name: str | None) -> None:
+        state = self.state
+        if name is None:
+            self.segments_md.content = "No path. Choose a mode and click on the cell, or 'New path'."
+            self.stats_md.content = ""
+            return
+        path = state._path(state.doc, name)
+        lines = [f"**{name}** (frame {path.frame or 'world'})", ""]
+        for i, s in enumerate(path.segments):
+            extra = " from surface normals" if s.normals is not None else ""
+            lines.append(f"{i}. {s.kind}{extra}, k = {s.step * 1e3:.2f} mm, {s.spacing}, {s.orientation}")
+        self.segments_md.content = "\n".join(lines) if path.segments else f"**{name}**: no segments yet."
+        d = state.derived(name)
+        if d is None:
+            self.stats_md.content = "No targets."
+            return
+        st = state.stats(name)
+        self.stats_md.content = (
+            f"**{int(st['targets'])} targets** over {st['length'] * 1e3:.1f} mm  \n"
+            f"step min / mean / max: {st['step_min'] * 1e3:.3f} / {st['step_mean'] * 1e3:.3f} / {st['step_max'] * 1e3:.3f} mm  \n"
+            f"max deviation: {st['deviation_max'] * 1e3:.4f} mm ({st['deviation_percent_max']:.4f} % of r)"
+        )
+        self.plot.data = (d.targets.s * 1e3, d.deviation_percent)
+        if self.view.color_mode == "deviation":
+            self.legend.content = f"green 0 → yellow → red {np.max(np.abs(d.deviation)) * 1e3:.4f} mm"
+        elif self.view.color_mode == "reachability":
+            self.legend.content = REASON_HELP
+        else:
+            self.legend.content = "linear blue · arc orange · Nagata (3 points) purple · Nagata (normals) teal"
+        report = state.reach(name, compute=False)
+        if report is None:
+            self.reach_md.content = "Not checked yet."
+            self.q_path = None
+            self.view.draw_robot(None)
+            return
+        self.q_path = report.q
+        self.scrub.max = max(1, len(report) - 1)
+        i = int(np.clip(self.scrub.value, 0, len(report) - 1))
+        self.view.draw_robot(report.q[i])
+        text = report.summary(max_rows=15).replace("\n", "  \n")
+        self.reach_md.content = text
+
+
+def run_studio(project: str | Path, *, host: str = "127.0.0.1", port: int = 8080, block: bool = True) -> Studio:
+    """Start the studio on a project file; blocks until interrupted when ``block``."""
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        log.warning("binding the studio to %s makes it reachable from other machines", host)
+        print(f"warning: the studio is bound to {host}, reachable from other machines", flush=True)
+    state = StudioState.open(project)
+    studio = Studio(state, host=host, port=port)
+    print(f"cadpath studio on http://{host}:{studio.server.get_port()} ({project})", flush=True)
+    if block:
+        stop = threading.Event()
+        try:
+            while not stop.is_set():
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            studio.server.stop()
+    return studio
