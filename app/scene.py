@@ -39,6 +39,7 @@ class SceneView:
         self.on_key_moved: Any = None
         scene = server.scene
         scene.configure_environment_map(None)
+        scene.configure_default_lights(enabled=True, cast_shadow=False)  # shadows double the render cost
         scene.set_up_direction("+z")
         scene.add_grid("/grid", width=2.0, height=2.0, cell_size=0.1, position=(0.3, 0.0, -0.041))
         scene.add_frame("/world", axes_length=0.1, axes_radius=0.003)
@@ -83,9 +84,8 @@ class SceneView:
                     f"/frames/{f.name}", wxyz=wxyz, position=pos, axes_length=0.06, axes_radius=0.002
                 )
             )
-            self.frame_nodes.append(
-                self.server.scene.add_label(f"/frames/{f.name}/label", f.name, position=(0.0, 0.0, 0.02))
-            )
+            # the label is a child of the frame node and goes when the frame is removed
+            self.server.scene.add_label(f"/frames/{f.name}/label", f.name, position=(0.0, 0.0, 0.02))
         pending = self.state.pending
         for i, p in enumerate(pending):
             self.frame_nodes.append(
@@ -119,7 +119,11 @@ class SceneView:
         if len(pos) > 1:
             seg_pts = np.stack([pos[:-1], pos[1:]], axis=1)
             seg_col = np.stack([colors[:-1], colors[1:]], axis=1)
-            nodes.append(self.server.scene.add_line_segments(f"{base}/line", seg_pts, seg_col, thickness=2.0))
+            # world-unit widths: screen-space line widths cost seconds per frame under software WebGL
+            line = self.server.scene.add_line_segments(
+                f"{base}/line", seg_pts, seg_col, thickness=0.0008, thickness_units="world"
+            )
+            nodes.append(line)
         nodes.append(
             self.server.scene.add_point_cloud(f"{base}/targets", pos, colors, point_size=0.003, point_shape="circle")
         )
@@ -180,6 +184,31 @@ class SceneView:
         self.robot_frame.wxyz, self.robot_frame.position = wxyz, pos
         if q is not None:
             self.urdf.update_cfg(np.asarray(q, dtype=np.float64))
+            self._draw_tool(np.asarray(q, dtype=np.float64))
+
+    def _draw_tool(self, q: np.ndarray) -> None:
+        """A cylinder from the flange to the TCP, and the TCP's triad."""
+        robot, _ = self.state.robot()
+        flange = robot.base @ robot.flange_in_base(q)[0]
+        tcp = flange @ robot.tcp
+        offset = tcp[:3, 3] - flange[:3, 3]
+        length = float(np.linalg.norm(offset))
+        if length > 1e-3:
+            z = offset / length
+            x = np.cross([0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0], z)
+            x /= np.linalg.norm(x)
+            rot = np.column_stack([x, np.cross(z, x), z])
+            wxyz = quaternions_from_matrices(rot[None])[0]
+            self.server.scene.add_cylinder(
+                "/tool",
+                radius=0.008,
+                height=length,
+                color=(200, 60, 60),
+                wxyz=wxyz,
+                position=flange[:3, 3] + offset / 2,
+            )
+        twxyz, tpos = _wxyz_pos(tcp)
+        self.server.scene.add_frame("/tcp", wxyz=twxyz, position=tpos, axes_length=0.025, axes_radius=0.0015)
 
     def redraw(self) -> None:
         self.draw_cell()

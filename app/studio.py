@@ -256,7 +256,7 @@ class Studio:
 
     def _on_download(self, event: Any) -> None:
         name = self.state.project.path.name if self.state.project.path else "project.json"
-        event.client.send_file_download(name, self.state.project_json().encode("utf-8"))
+        event.client.send_file_download(name, self.state.project_json().encode("utf-8"), save_immediately=True)
 
     def _on_upload_project(self, event: Any) -> None:
         up = self.upload_project.value

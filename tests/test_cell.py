@@ -39,7 +39,9 @@ def test_pick_sphere_point_on_surface_and_normal_radial(cell, y, z):
     assert hit.normal @ (rel / np.linalg.norm(rel)) > 0.99
     tri = cell.parts["sphere"].mesh.triangles[hit.face] + [3.0, 0.0, 0.0]
     bary = trimesh.triangles.points_to_barycentric(tri[None], hit.point[None])[0]
-    assert np.all(bary > -1e-9)  # the hit lies in the reported face
+    assert np.all(bary > -1e-6)  # the hit lies in the reported face (edges within float32 round-off)
+    assert abs((hit.point - tri[0]) @ hit.normal) < 1e-12  # exactly on its plane
+    np.testing.assert_allclose(hit.point[1:], [y, z], atol=1e-12)  # exactly on the ray
 
 
 def test_pick_nearest_of_overlapping_parts():

@@ -113,12 +113,17 @@ class Cell:
             return None
         k = int(np.flatnonzero(ahead)[np.argmin(dist[ahead])])
         part_idx, local_face = self._part_of(np.array([tris[k]]))
+        # the ray engine may work in float32 (Embree): intersect the hit triangle's plane in float64
+        normal = np.asarray(self._world.face_normals[tris[k]], dtype=np.float64)
+        v0 = np.asarray(self._world.triangles[tris[k]][0], dtype=np.float64)
+        denom = float(normal @ d)
+        t = float(normal @ (v0 - origin)) / denom if abs(denom) > 1e-12 else float(dist[k])
         return PickHit(
             part=self._names[int(part_idx[0])],
-            point=locs[k].astype(np.float64),
-            normal=self._world.face_normals[tris[k]].astype(np.float64),
+            point=origin + t * d,
+            normal=normal,
             face=int(local_face[0]),
-            distance=float(dist[k]),
+            distance=t,
         )
 
     def closest(self, points: Any) -> tuple[FloatArray, FloatArray, list[str]]:

@@ -1,0 +1,170 @@
+"""End-to-end: the studio in headless Debian Chromium, driven by Playwright like a user.
+
+Screenshots go to ``test-artifacts/``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.state import StudioState
+from app.studio import Studio
+
+ROOT = Path(__file__).resolve().parents[1]
+ARTIFACTS = ROOT / "test-artifacts"
+CHROMIUM = "/usr/bin/chromium"
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_for(predicate, timeout=30.0, what="condition"):
+    end = time.time() + timeout
+    while time.time() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def studio(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("studio") / "demo"
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    state = StudioState.open(folder / "project.json")
+    s = Studio(state, host="127.0.0.1", port=free_port())
+    yield s
+    s.server.stop()
+
+
+@pytest.fixture(scope="module")
+def page(studio):
+    from playwright.sync_api import sync_playwright
+
+    ARTIFACTS.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        pg = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+        pg.goto(f"http://127.0.0.1:{studio.server.get_port()}")
+        pg.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
+        wait_for(lambda: len(studio.server.get_clients()) > 0, what="the client to connect")
+        pg.wait_for_function(
+            "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/cell/workpiece'] && "
+            "window.__viserTestpoints.rendererInfo.render.frame > 0",
+            timeout=60000,
+        )
+        time.sleep(1.0)
+        yield pg
+        browser.close()
+
+
+def screenshot(page, name):
+    from PIL import Image
+
+    png = page.screenshot(path=str(ARTIFACTS / name))
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+
+
+def project_to_pixel(page, studio, name, point):
+    """Pixel of a world point, projected by the browser's own camera through a marker node."""
+    studio.server.scene.add_frame(name, position=tuple(point), show_axes=False)
+    page.wait_for_function(f"() => !!window.__viserMutable.nodeRefFromName['{name}']", timeout=10000)
+    return page.evaluate(
+        """(name) => {
+          const m = window.__viserMutable;
+          const node = m.nodeRefFromName[name];
+          const V = m.camera.position.constructor;
+          const p = node.getWorldPosition(new V()).project(m.camera);
+          const rect = document.querySelector('canvas[data-engine]').getBoundingClientRect();
+          return [rect.left + (p.x + 1) / 2 * rect.width, rect.top + (1 - p.y) / 2 * rect.height];
+        }""",
+        name,
+    )
+
+
+def choose(page, label, option):
+    page.get_by_label(label, exact=True).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def test_scene_renders_with_pixels(page):
+    img = screenshot(page, "01_demo_project.png")
+    wood = np.all(np.abs(img.astype(int) - [196, 150, 96]) < 60, axis=2)
+    assert wood.mean() > 0.005, "the wooden work-piece is not visible"
+    assert (img.std(axis=2) > 10).mean() > 0.01  # more than a blank page
+
+
+def test_build_linear_segment_by_clicking(page, studio):
+    page.get_by_role("tab", name="Paths").click()
+    page.get_by_role("button", name="New path").click()
+    wait_for(lambda: "path1" in studio.state.path_names(), what="the new path")
+    page.get_by_role("tab", name="Build").click()
+    choose(page, "Mode", "Linear")
+    wait_for(lambda: studio.state.mode == "linear", what="linear mode")
+    for i, xy in enumerate([(0.34, 0.05), (0.40, 0.05)]):
+        z = studio.state.project.cell().pick([xy[0], xy[1], 0.5], [0, 0, -1]).point[2]
+        x, y = project_to_pixel(page, studio, f"/test/p{i}", (xy[0], xy[1], z))
+        page.mouse.click(x, y)
+        wait_for(
+            lambda i=i: len(studio.state.pending) == i + 1 or studio.state.derived("path1") is not None,
+            what=f"pick {i}",
+        )
+    d = wait_for(lambda: studio.state.derived("path1"), what="the linear segment")
+    assert studio.state._path(studio.state.doc, "path1").segments[0].kind == "linear"
+    assert 10 <= len(d.targets) <= 16  # about 60 mm at 5 mm
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/paths/path1/targets']", timeout=10000)
+    time.sleep(0.5)
+    screenshot(page, "02_linear_segment.png")
+
+
+def test_check_reachability_and_scrub(page, studio):
+    page.get_by_role("tab", name="Robot").click()
+    page.get_by_role("button", name="Check reachability").click()
+    wait_for(lambda: "reachability of" in studio.status_text, what="the reachability check")
+    assert studio.state.reach("path1").ok.all()
+    track = page.locator(".mantine-Slider-root").first.bounding_box()
+    page.mouse.click(track["x"] + 0.6 * track["width"], track["y"] + track["height"] / 2)
+    wait_for(lambda: studio.scrub.value >= 3, what="the slider")
+    i = int(studio.scrub.value)
+    robot, _ = studio.state.robot()
+    np.testing.assert_allclose(robot.fk(studio.q_path[i])[0], studio.state.derived("path1").targets.poses[i], atol=1e-9)
+    time.sleep(0.5)
+    screenshot(page, "03_reachability_scrubbed.png")
+
+
+def test_download_and_load_back(page, studio, tmp_path):
+    page.get_by_role("tab", name="File").click()
+    with page.expect_download() as info:
+        page.get_by_role("button", name="Download project").click()
+    target = tmp_path / "downloaded.json"
+    info.value.save_as(target)
+    downloaded = json.loads(target.read_text())
+    assert downloaded == json.loads(studio.state.project_json())
+    studio.state.delete_path("path1")
+    assert "path1" not in studio.state.path_names()
+    page.locator("input[type=file]").first.set_input_files(str(target))
+    wait_for(lambda: "path1" in studio.state.path_names(), what="the uploaded project")
+    assert json.loads(studio.state.project_json()) == downloaded

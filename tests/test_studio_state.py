@@ -1,0 +1,175 @@
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from app.state import Pick, StudioError, StudioState, colors_for
+from app.state.studio import MAX_UPLOAD
+from cadpath.project import read_project
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO = ROOT / "assets" / "demo"
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+@pytest.fixture
+def state(tmp_path):
+    shutil.copytree(DEMO, tmp_path / "demo")
+    return StudioState.open(tmp_path / "demo" / "project.json")
+
+
+def above(x, y):
+    """A click ray straight down onto the work-piece at world (x, y)."""
+    return np.array([x, y, 0.5]), DOWN
+
+
+def test_frame_mode_three_picks(state):
+    state.set_mode("frame")
+    assert state.picks_needed() == 3
+    state.pick_ray(*above(0.32, -0.1))
+    state.pick_ray(*above(0.52, -0.1))
+    assert state.picks_needed() == 1
+    message = state.pick_ray(*above(0.32, 0.05))
+    assert message == "frame wobj2 added"
+    frame = state.project.frame_pose("wobj2")
+    np.testing.assert_allclose(frame[:3, 0], [1, 0, 0], atol=0.02)
+    assert frame[2, 2] > 0.99
+
+
+def test_frame_mode_refuses_collinear_points(state):
+    before = state.project_json()
+    state.set_mode("frame")
+    up = np.array([0.0, 0.0, 1.0])
+    state.pick(Pick(np.array([0.32, 0.0, 0.05]), up, "workpiece"))
+    state.pick(Pick(np.array([0.42, 0.0, 0.05]), up, "workpiece"))
+    with pytest.raises(StudioError, match="frame refused: C .* lies on the x axis"):
+        state.pick(Pick(np.array([0.52, 0.0, 0.05]), up, "workpiece"))
+    assert state.project_json() == before and state.pending == []
+
+
+def test_build_every_kind_in_a_new_path(state):
+    name = state.new_path()
+    state.set_segment_options(step=0.004)
+    state.set_mode("linear")
+    state.pick_ray(*above(0.33, 0.04))
+    assert "Linear segment added" in state.pick_ray(*above(0.36, 0.04))
+    state.set_mode("circular")
+    assert state.picks_needed() == 2  # continues from the path's end
+    state.pick_ray(*above(0.39, 0.055))
+    state.pick_ray(*above(0.36, 0.07))
+    state.set_mode("nagata3")
+    state.pick_ray(*above(0.40, 0.075))
+    state.pick_ray(*above(0.45, 0.07))
+    state.set_mode("nagata_normals")
+    assert state.picks_needed() == 1
+    state.pick_ray(*above(0.50, 0.06))
+    path = state._path(state.doc, name)
+    assert [s.kind for s in path.segments] == ["linear", "arc", "nagata", "nagata"]
+    assert path.segments[3].normals is not None
+    for a, b in zip(path.segments[:-1], path.segments[1:], strict=True):
+        assert a.points[-1] == b.points[0]
+    d = state.derived(name)
+    assert d is not None and len(d.targets) > 20
+    state.set_segment_options(spacing="uniform")  # the paper's Nagata steps vary about k; uniform keeps them below
+    assert state.stats(name)["step_max"] <= 0.004 * (1 + 1e-9)
+    assert read_project(state.recovery_path) == state.doc  # autosaved
+
+
+def test_undo_redo(state):
+    original = state.project_json()
+    state.set_segment_options(step=0.002)
+    changed = state.project_json()
+    assert changed != original
+    state.undo()
+    assert state.project_json() == original
+    state.redo()
+    assert state.project_json() == changed
+    state.undo()
+    with pytest.raises(StudioError, match="nothing to undo"):
+        state.undo()
+
+
+def test_click_on_nothing_and_bad_segment(state):
+    state.set_mode("linear")
+    with pytest.raises(StudioError, match="hit no part"):
+        state.pick_ray([5.0, 5.0, 5.0], [0.0, 0.0, 1.0])
+    state.new_path("bad")
+    state.set_mode("circular")
+    before = state.project_json()
+    state.pick_ray(*above(0.33, 0.0))
+    state.pick_ray(*above(0.34, 0.0))
+    with pytest.raises(StudioError, match="Circular segment refused"):
+        state.pick_ray(*above(0.33, 0.0))  # back on the first point: no circle
+    assert state.project_json() == before and state.pending == []
+
+
+def test_step_is_validated_and_applies_live(state):
+    n0 = state.stats("seam")["targets"]
+    state.set_segment_options(step=0.0025)
+    assert state.stats("seam")["targets"] > 1.8 * n0
+    with pytest.raises(StudioError, match="step must be between 0 and 10 m"):
+        state.set_segment_options(step=-1.0)
+
+
+def test_move_key_point_moves_the_junction(state):
+    seg = state._path(state.doc, "seam").segments
+    old = np.array(seg[0].points[1])
+    state.move_key_point("seam", 0, 1, old + [0.0, 0.0, 0.002])
+    seg = state._path(state.doc, "seam").segments
+    assert seg[0].points[1] == seg[1].points[0]
+    assert seg[1].points[0][2] == pytest.approx(old[2] + 0.002)
+
+
+def test_rename_delete_and_conflicts(state):
+    state.new_path("second")
+    with pytest.raises(StudioError, match="exists already"):
+        state.rename_path("second", "seam")
+    state.rename_path("second", "third")
+    assert state.path_names() == ["seam", "third"]
+    state.delete_path("third")
+    assert state.path_names() == ["seam"]
+
+
+def test_reachability_and_colours(state):
+    report = state.reach("seam")
+    assert report.ok.all()
+    d = state.derived("seam")
+    colors = colors_for("reachability", d.kinds, d.targets.segment, d.deviation, report.reason, 1e-3)
+    assert colors.shape == (len(d.targets), 3) and np.all(colors == [40, 190, 70])
+    dev = colors_for("deviation", d.kinds, d.targets.segment, d.deviation, None, float(np.max(d.deviation)))
+    assert tuple(dev[np.argmax(d.deviation)]) == (220, 30, 30)
+    state.set_robot(base=np.array([[1, 0, 0, -0.5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
+    assert not state.reach("seam").ok.all()  # recomputed for the moved robot
+
+
+def test_mesh_upload_checks(state, tmp_path):
+    with pytest.raises(StudioError, match="uploads must be one of"):
+        state.add_mesh("part.exe", b"x")
+    with pytest.raises(StudioError, match="over the upload limit"):
+        state.add_mesh("big.stl", b"0" * (MAX_UPLOAD + 1))
+    with pytest.raises(StudioError, match="empty"):
+        state.add_mesh("e.stl", b"")
+    with pytest.raises(StudioError, match="broken.stl"):
+        state.add_mesh("broken.stl", b"solid x\nfacet normal")
+    box = trimesh.creation.box(extents=[100, 100, 100])
+    box.apply_translation([800, 0, 50])
+    path = tmp_path / "box.stl"
+    box.export(path)
+    part = state.add_mesh("box.stl", path.read_bytes(), "mm")
+    assert part == "box"
+    hit = state.project.cell().pick([0.8, 0.0, 1.0], [0, 0, -1])
+    assert hit.part == "box" and hit.point[2] == pytest.approx(0.1)
+
+
+def test_load_json_refuses_bad_documents(state):
+    before = state.project_json()
+    with pytest.raises(StudioError, match="not valid JSON"):
+        state.load_json("{")
+    data = json.loads(before)
+    data["paths"][0]["segments"][0]["step"] = 0
+    with pytest.raises(Exception, match="greater than 0"):
+        state.load_json(json.dumps(data))
+    assert state.project_json() == before
