@@ -45,7 +45,7 @@ def test_frame_mode_refuses_collinear_points(state):
     up = np.array([0.0, 0.0, 1.0])
     state.pick(Pick(np.array([0.32, 0.0, 0.05]), up, "workpiece"))
     state.pick(Pick(np.array([0.42, 0.0, 0.05]), up, "workpiece"))
-    with pytest.raises(StudioError, match="frame refused: C .* lies on the x axis"):
+    with pytest.raises(StudioError, match=r"frame refused: C .* lies on the x axis"):
         state.pick(Pick(np.array([0.52, 0.0, 0.05]), up, "workpiece"))
     assert state.project_json() == before and state.pending == []
 
@@ -152,7 +152,7 @@ def test_mesh_upload_checks(state, tmp_path):
         state.add_mesh("big.stl", b"0" * (MAX_UPLOAD + 1))
     with pytest.raises(StudioError, match="empty"):
         state.add_mesh("e.stl", b"")
-    with pytest.raises(StudioError, match="broken.stl"):
+    with pytest.raises(StudioError, match=r"broken\.stl"):
         state.add_mesh("broken.stl", b"solid x\nfacet normal")
     box = trimesh.creation.box(extents=[100, 100, 100])
     box.apply_translation([800, 0, 50])
