@@ -34,6 +34,7 @@ class SceneView:
         self.path_nodes: dict[str, list[Any]] = {}
         self.frame_nodes: list[Any] = []
         self.key_nodes: list[Any] = []
+        self.keys_key: str | None = None
         self.gizmo: Any = None
         self.selected_key: tuple[str, int, int] | None = None
         self.on_key_moved: Any = None
@@ -135,10 +136,18 @@ class SceneView:
         )
 
     def _draw_keys(self) -> None:
+        name = self.state.selected_path
+        key = (
+            None
+            if name is None
+            else self.state._path(self.state.doc, name).model_dump_json(include={"name", "segments"})
+        )
+        if key == self.keys_key:
+            return
+        self.keys_key = key
         for node in self.key_nodes:
             node.remove()
         self.key_nodes = []
-        name = self.state.selected_path
         if name is None:
             return
         for p in self.state.doc.paths:

@@ -74,11 +74,11 @@ def build_meshes() -> dict[str, trimesh.Trimesh]:
             rng.uniform(0.04, 0.08, 6),
         ]
     )
-    xs = np.linspace(0.0, LENGTH, 161)
+    xs = np.linspace(0.0, LENGTH, 81)  # 4 mm: finer than the surface's features, light to query and draw
     ys = np.unique(
         np.round(
             np.concatenate(
-                [np.linspace(-WIDTH / 2, WIDTH / 2, 81), np.linspace(-GROOVE_HALF_WIDTH, GROOVE_HALF_WIDTH, 11)]
+                [np.linspace(-WIDTH / 2, WIDTH / 2, 51), np.linspace(-GROOVE_HALF_WIDTH, GROOVE_HALF_WIDTH, 11)]
             ),
             9,
         )

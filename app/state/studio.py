@@ -146,8 +146,7 @@ class StudioState:
         import json
 
         doc = parse_project(json.loads(text), "history")
-        cell = self.project._cell if doc.cell == self.doc.cell else None
-        self.project = Project(doc, self.project.folder, self.project.path, cell)
+        self.project = self.project.derive(doc)
         if self.selected_path not in {p.name for p in doc.paths}:
             self.selected_path = doc.paths[0].name if doc.paths else None
         self.pending.clear()

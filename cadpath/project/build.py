@@ -41,6 +41,16 @@ class Project:
     folder: FilePath
     path: FilePath | None = None
     _cell: Cell | None = field(default=None, repr=False)
+    _targets: dict[str, Targets] = field(default_factory=dict, repr=False)
+    """World targets keyed on the path document's JSON (valid while the cell is the same)."""
+
+    def derive(self, doc: ProjectDoc) -> Project:
+        """A project for an edited document in the same folder, reusing the loaded cell and the
+        targets of unchanged paths when the cell is unchanged."""
+        same_cell = doc.cell == self.doc.cell
+        return Project(
+            doc, self.folder, self.path, self._cell if same_cell else None, dict(self._targets) if same_cell else {}
+        )
 
     @classmethod
     def open(cls, path: str | FilePath) -> Project:
@@ -107,15 +117,21 @@ class Project:
     def targets(self, name: str) -> Targets:
         """World targets of a named path, with ``"orientation": "surface"`` segments applied."""
         doc = self.path_doc(name)
+        key = doc.model_dump_json()
+        if key in self._targets:
+            return self._targets[key]
         path = self.build_path(name)
         try:
             targets = path.discretize()
         except CadpathError as err:
             raise ProjectError(f"path {name!r}: {err}") from err
         surface = [i for i, s in enumerate(doc.segments) if s.orientation == "surface"]
-        if not surface:
-            return targets
-        return surface_oriented(targets, surface, self.cell())
+        if surface:
+            targets = surface_oriented(targets, surface, self.cell())
+        if len(self._targets) > 64:
+            self._targets.clear()
+        self._targets[key] = targets
+        return targets
 
     def targets_in_frame(self, name: str) -> tuple[Targets, FloatArray]:
         """Targets of a path expressed in its work frame (eqs 2-3), and ``T_world_frame``."""
