@@ -92,6 +92,17 @@ def project_to_pixel(page, studio, name, point):
     """Pixel of a world point, projected by the browser's own camera through a marker node."""
     studio.server.scene.add_frame(name, position=tuple(point), show_axes=False)
     page.wait_for_function(f"() => !!window.__viserMutable.nodeRefFromName['{name}']", timeout=10000)
+    last = None
+    for _ in range(50):  # until the camera has settled
+        now = _pixel(page, name)
+        if last is not None and abs(now[0] - last[0]) < 0.5 and abs(now[1] - last[1]) < 0.5:
+            return now
+        last = now
+        time.sleep(0.2)
+    raise AssertionError("the camera did not settle")
+
+
+def _pixel(page, name):
     return page.evaluate(
         """(name) => {
           const m = window.__viserMutable;
@@ -133,7 +144,9 @@ def test_build_linear_segment_by_clicking(page, studio):
             what=f"pick {i}",
         )
     d = wait_for(lambda: studio.state.derived("path1"), what="the linear segment")
-    assert studio.state._path(studio.state.doc, "path1").segments[0].kind == "linear"
+    segment = studio.state._path(studio.state.doc, "path1").segments[0]
+    assert segment.kind == "linear"
+    np.testing.assert_allclose(np.array(segment.points)[:, :2], [(0.34, 0.05), (0.40, 0.05)], atol=0.003)
     assert 10 <= len(d.targets) <= 16  # about 60 mm at 5 mm
     page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/paths/path1/targets']", timeout=10000)
     time.sleep(0.5)
@@ -168,3 +181,24 @@ def test_download_and_load_back(page, studio, tmp_path):
     page.locator("input[type=file]").first.set_input_files(str(target))
     wait_for(lambda: "path1" in studio.state.path_names(), what="the uploaded project")
     assert json.loads(studio.state.project_json()) == downloaded
+
+
+def test_second_tab_sees_edits_from_the_first(page, studio):
+    context = page.context.browser.new_context(viewport={"width": 1000, "height": 700})
+    second = context.new_page()
+    second.goto(f"http://127.0.0.1:{studio.server.get_port()}")
+    second.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
+    wait_for(lambda: len(studio.server.get_clients()) >= 2, what="the second client")
+    second.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/paths/path1/targets']", timeout=30000)
+    page.get_by_role("tab", name="Build").click()
+    field = page.get_by_label("Step k (mm)", exact=True)
+    field.fill("2.5")
+    field.press("Enter")
+    name = studio.state.selected_path
+    wait_for(lambda: abs(studio.state._path(studio.state.doc, name).segments[0].step - 0.0025) < 1e-12, what="the edit")
+    second.get_by_role("tab", name="Build").click()
+    second.wait_for_function(
+        "() => [...document.querySelectorAll('input')].some(i => i.value === '2.5')", timeout=30000
+    )
+    assert studio.state.stats(name)["step_max"] <= 0.0026
+    context.close()
