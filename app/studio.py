@@ -152,6 +152,22 @@ class Studio:
             self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
             self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
             self.reach_md = gui.add_markdown("Not checked yet.")
+        with tabs.add_tab("Export"):
+            from cadpath.export import formats
+
+            self.export_format = gui.add_dropdown("Format", tuple(formats()), initial_value="urscript")
+            self.export_frame = gui.add_dropdown(
+                "Frame", ("(path's frame)", *[f.name for f in self.state.doc.frames], "world")
+            )
+            self.export_speed = gui.add_number("Speed (mm/s)", initial_value=50.0, min=0.1, max=5000.0, step=1.0)
+            self.export_blend = gui.add_number("Blend radius (mm)", initial_value=2.0, min=0.0, max=100.0, step=0.1)
+            self.export_units = gui.add_dropdown("Table units", ("mm", "m"), initial_value="mm")
+            self.export_rotation = gui.add_dropdown(
+                "Table rotation", ("quaternion", "euler_zyx", "euler_xyz", "rotvec")
+            )
+            self.export_force = gui.add_checkbox("Export unreachable targets too", initial_value=False)
+            self.export_button = gui.add_button("Download program")
+            self.export_md = gui.add_markdown("Targets are written in the chosen work frame.")
         with tabs.add_tab("File"):
             self.save = gui.add_button("Save")
             self.save_as_text = gui.add_text("Save as (file name)", initial_value="")
@@ -181,6 +197,7 @@ class Studio:
         self.tcp_z.on_update(g(self._on_tcp))
         self.check.on_click(g(self._on_check))
         self.scrub.on_update(g(self._on_scrub))
+        self.export_button.on_click(g(self._on_export))
         self.save.on_click(g(lambda e: self._saved(self.state.save())))
         self.save_as.on_click(g(lambda e: self._saved(self.state.save(self.save_as_text.value.strip() or None))))
         self.download.on_click(g(self._on_download))
@@ -254,6 +271,25 @@ class Studio:
         self._set_status(f"saved {path.name}")
         self.file_md.content = f"Saved to `{path}`"
 
+    def _on_export(self, event: Any) -> None:
+        choice = self.export_frame.value
+        frame = None if choice == "(path's frame)" else choice
+        name = self._selected()
+        files = self.state.export_files(
+            name,
+            self.export_format.value,
+            frame=frame,
+            speed=float(self.export_speed.value) / 1000.0,
+            blend=float(self.export_blend.value) / 1000.0,
+            force=bool(self.export_force.value),
+            units=self.export_units.value,
+            rotation=self.export_rotation.value,
+        )
+        for filename, text in files:
+            event.client.send_file_download(filename, text.encode("utf-8"), save_immediately=True)
+        self.export_md.content = "Wrote " + ", ".join(f"`{f}`" for f, _ in files)
+        self._set_status(f"exported {name!r} as {self.export_format.value}")
+
     def _on_download(self, event: Any) -> None:
         name = self.state.project.path.name if self.state.project.path else "project.json"
         event.client.send_file_download(name, self.state.project_json().encode("utf-8"), save_immediately=True)
@@ -275,6 +311,7 @@ class Studio:
         state = self.state
         names = state.path_names()
         self.path_select.options = tuple(names) or ("(none)",)
+        self.export_frame.options = ("(path's frame)", *[f.name for f in state.doc.frames], "world")
         if state.selected_path in names and self.path_select.value != state.selected_path:
             self.path_select.value = state.selected_path  # type: ignore[misc]  # viser's dropdown setter is untyped
         need = state.picks_needed()

@@ -77,6 +77,70 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _taught(text: str) -> Any:
+    import numpy as np
+
+    try:
+        pts = np.array([[float(v) for v in p.split(",")] for p in text.split(";")])
+    except ValueError:
+        pts = np.zeros(0)
+    if pts.shape != (3, 3):
+        raise CadpathError(f"--taught takes three points 'x,y,z;x,y,z;x,y,z' in mm, got {text!r}")
+    return pts
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from cadpath.export import calibrate, export, extension, split_krl
+    from cadpath.project import write_atomic
+    from cadpath.reach import CollisionChecker, check_reachability
+
+    project = _open(args.project)
+    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    if name is None:
+        raise CadpathError("the project has no paths to export")
+    frame_name = args.frame or project.path_doc(name).frame
+    robot = project.robot()
+    _progress(f"checking path {name!r} on the {robot.name.upper()}")
+    report = check_reachability(
+        robot, project.targets(name), cell=CollisionChecker(robot, project.cell().world_meshes())
+    )
+    real = None
+    if args.taught:
+        if frame_name is None:
+            raise CadpathError("--taught needs a work frame: give --frame or a path with a frame")
+        cad = next(f.points for f in project.doc.frames if f.name == frame_name)
+        cal = calibrate(cad, _taught(args.taught))
+        _progress(cal.report())
+        if not cal.ok and not args.force:
+            raise CadpathError(cal.report() + "; use --force to export anyway")
+        real = cal.frame
+    job = project.export_job(
+        name,
+        frame=frame_name,
+        speed=args.speed_mm_s / 1000.0,
+        blend=args.blend_mm / 1000.0,
+        report=report,
+        force=args.force,
+        real_frame=real,
+    )
+    options = {"units": args.units, "rotation": args.rotation} if args.format in ("csv", "json") else {}
+    text = export(job, args.format, **options)
+    out = args.output or f"{job.name}{extension(args.format)}"
+    if args.format == "krl":
+        src, dat = split_krl(text)
+        stem = out[:-4] if out.endswith(".src") else out
+        write_atomic(f"{stem}.src", src)
+        write_atomic(f"{stem}.dat", dat)
+        _progress(f"wrote {stem}.src and {stem}.dat")
+    else:
+        write_atomic(out, text)
+        _progress(f"wrote {out}")
+    print(f"path {name!r}: {len(job.poses)} targets in frame {job.frame_name!r} as {args.format}")
+    if job.unreachable:
+        print(f"forced: targets {', '.join(map(str, job.unreachable[:30]))} failed the reachability check")
+    return 0
+
+
 def build_parser(return_subparsers: bool = False) -> Any:
     """The argument parser with every library subcommand (and its subparsers, to add more)."""
     parser = argparse.ArgumentParser(prog="cadpath", description="Robot paths from CAD: discretize, check, export.")
@@ -98,6 +162,25 @@ def build_parser(return_subparsers: bool = False) -> Any:
     reach.add_argument("--no-collisions", action="store_true", help="skip collision checking")
     reach.add_argument("--max-rows", type=int, default=20, help="failing targets listed per path (default 20)")
     reach.set_defaults(func=_cmd_reach)
+    from cadpath.export import formats
+
+    exp = sub.add_parser("export", help="write a path as a target table or robot program in its work frame")
+    exp.add_argument("project", help="project JSON file")
+    exp.add_argument(
+        "--format", required=True, choices=list(formats()), help="; ".join(f"{k}: {v}" for k, v in formats().items())
+    )
+    exp.add_argument("-o", "--output", help="output file (KRL: the .src; the .dat goes beside it)")
+    exp.add_argument("--path", help="the path (default: the first)")
+    exp.add_argument("--frame", help="work frame (default: the path's)")
+    exp.add_argument("--speed-mm-s", type=float, default=50.0, help="TCP speed [mm/s] (default 50)")
+    exp.add_argument("--blend-mm", type=float, default=2.0, help="blend / zone radius [mm] (default 2)")
+    exp.add_argument("--units", choices=["m", "mm"], default="mm", help="table units (csv, json)")
+    exp.add_argument("--rotation", choices=["quaternion", "euler_zyx", "euler_xyz", "rotvec"], default="quaternion")
+    exp.add_argument(
+        "--taught", help="the frame's three points as taught on the robot, 'x,y,z;x,y,z;x,y,z' [mm, base frame]"
+    )
+    exp.add_argument("--force", action="store_true", help="export even with unreachable targets (listed in the file)")
+    exp.set_defaults(func=_cmd_export)
     return (parser, sub) if return_subparsers else parser
 
 

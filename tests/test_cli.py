@@ -79,3 +79,33 @@ def test_broken_input_exit_2(tmp_path, capsys, content, message):
         path.write_text(content)
     assert main(["discretize", str(path)]) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("fmt", "files"),
+    [
+        ("csv", ["t.csv"]),
+        ("json", ["t.json"]),
+        ("urscript", ["t.script"]),
+        ("rapid", ["t.mod"]),
+        ("krl", ["t.src", "t.dat"]),
+    ],
+)
+def test_export_every_format(tmp_path, capsys, fmt, files):
+    out = tmp_path / files[0]
+    assert main(["export", str(DEMO), "--format", fmt, "-o", str(out)]) == 0
+    for name in files:
+        assert (tmp_path / name).stat().st_size > 1000
+    assert "in frame 'wobj1'" in capsys.readouterr().out
+
+
+def test_export_with_taught_points(tmp_path, capsys):
+    cad = np.array(json.loads(DEMO.read_text())["frames"][0]["points"]) * 1000.0
+    taught = ";".join(",".join(f"{v + 5.0:.3f}" for v in p) for p in cad)  # the part sits 5 mm off in x, y, z
+    out = tmp_path / "t.script"
+    assert main(["export", str(DEMO), "--format", "urscript", "-o", str(out), "--taught", taught]) == 0
+    assert "frame = p[0.305000000, -0.115000000, 0.060000000" in out.read_text()
+    cad[1, 0] += 12.0  # a typo in B
+    bad = ";".join(",".join(f"{v:.3f}" for v in p) for p in cad)
+    assert main(["export", str(DEMO), "--format", "urscript", "-o", str(out), "--taught", bad]) == 2
+    assert "side AB is off" in capsys.readouterr().err

@@ -173,3 +173,14 @@ def test_load_json_refuses_bad_documents(state):
     with pytest.raises(Exception, match="greater than 0"):
         state.load_json(json.dumps(data))
     assert state.project_json() == before
+
+
+def test_export_files_refuse_unreachable_unless_forced(state):
+    files = state.export_files("seam", "krl")
+    assert [f for f, _ in files] == ["seam.src", "seam.dat"]
+    assert "LIN XP0" in files[0][1] and "DECL E6POS XP0=" in files[1][1]
+    state.set_robot(base=np.array([[1, 0, 0, -0.45], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
+    with pytest.raises(Exception, match="fail the reachability check"):
+        state.export_files("seam", "rapid")
+    ((name, text),) = state.export_files("seam", "rapid", force=True)
+    assert name == "seam.mod" and "WARNING: exported although targets" in text

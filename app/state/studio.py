@@ -451,6 +451,37 @@ class StudioState:
         except CadpathError as err:
             raise StudioError(f"robot change refused: {err}") from err
 
+    # -- export ------------------------------------------------------------------------------
+
+    def export_files(
+        self,
+        name: str,
+        fmt: str,
+        *,
+        frame: str | None = None,
+        speed: float = 0.05,
+        blend: float = 0.002,
+        force: bool = False,
+        units: str = "mm",
+        rotation: str = "quaternion",
+    ) -> list[tuple[str, str]]:
+        """The files of a path exported in a format: ``[(file name, text)]`` (two for KRL).
+
+        Refuses a path with unreachable targets unless ``force`` (the files then list them).
+        """
+        from cadpath.export import export, extension, split_krl
+
+        if self.derived(name) is None:
+            raise StudioError(f"path {name!r} has no targets to export")
+        report = self.reach(name)
+        job = self.project.export_job(name, frame=frame, speed=speed, blend=blend, report=report, force=force)
+        options = {"units": units, "rotation": rotation} if fmt in ("csv", "json") else {}
+        text = export(job, fmt, **options)
+        if fmt == "krl":
+            src, dat = split_krl(text)
+            return [(f"{job.name}.src", src), (f"{job.name}.dat", dat)]
+        return [(f"{job.name}{extension(fmt)}", text)]
+
     # -- files -------------------------------------------------------------------------------
 
     def save(self, path: str | FilePath | None = None) -> FilePath:

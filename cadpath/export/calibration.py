@@ -1,0 +1,74 @@
+"""Calibration from taught frame points: the real work frame (eq. 1) and the re-mapped targets.
+
+The work frame is defined in CAD by three points A, B, C (eq. 1). On the real robot the user
+teaches the same three points (in the robot's base frame, in mm, as the pendant shows them); eq. 1
+on the taught points gives the real frame. Targets exported relative to the work frame then land
+on the real part. The taught triangle's side lengths are compared with the CAD ones: they must
+agree (a rigid part), so a large difference means a mistyped or mistaught point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cadpath.checks import FloatArray, as_array
+from cadpath.path.frames import frame_from_points, invert_pose
+
+#: Side-length differences above this flag the taught triangle as suspicious [m].
+TOLERANCE = 0.002
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """The real work frame from taught points and how well they match the CAD triangle."""
+
+    frame: FloatArray
+    """``T_base_frame`` of the real work frame, shape (4, 4) [m]."""
+    side_errors: FloatArray
+    """Taught minus CAD side lengths |AB|, |BC|, |CA| [m], shape (3,)."""
+    tolerance: float
+
+    @property
+    def max_error(self) -> float:
+        return float(np.max(np.abs(self.side_errors)))
+
+    @property
+    def ok(self) -> bool:
+        return self.max_error <= self.tolerance
+
+    def report(self) -> str:
+        names = ("AB", "BC", "CA")
+        parts = ", ".join(f"{n} {e * 1e3:+.3f} mm" for n, e in zip(names, self.side_errors, strict=True))
+        if self.ok:
+            return f"taught triangle matches the CAD one within {self.tolerance * 1e3:.1f} mm ({parts})"
+        worst = names[int(np.argmax(np.abs(self.side_errors)))]
+        return (
+            f"the taught triangle differs from the CAD one by up to {self.max_error * 1e3:.3f} mm ({parts}); "
+            f"side {worst} is off: check for a mistyped or mistaught point"
+        )
+
+
+def _sides(p: FloatArray) -> FloatArray:
+    return np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1)
+
+
+def calibrate(cad_points: Any, taught_points_mm: Any, *, tolerance: float = TOLERANCE) -> Calibration:
+    """The real work frame from the three taught points.
+
+    Args:
+        cad_points: A, B, C of the frame in the CAD world [m], shape (3, 3).
+        taught_points_mm: the same points taught on the robot, in its base frame [mm], shape (3, 3).
+        tolerance: side-length difference that flags a bad point [m].
+    """
+    cad = as_array(cad_points, "cad_points", (3, 3))
+    taught = as_array(taught_points_mm, "taught_points_mm", (3, 3)) / 1000.0
+    frame = frame_from_points(*taught)
+    return Calibration(frame, _sides(taught) - _sides(cad), tolerance)
+
+
+def remap(poses_in_cad_world: FloatArray, cad_frame: FloatArray, real_frame_in_base: FloatArray) -> FloatArray:
+    """Targets moved from the CAD cell to the real one: ``T_base_real @ T_cad_world_frame^-1 @ T``."""
+    return real_frame_in_base @ invert_pose(cad_frame) @ poses_in_cad_world
