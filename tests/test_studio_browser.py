@@ -202,3 +202,15 @@ def test_second_tab_sees_edits_from_the_first(page, studio):
     )
     assert studio.state.stats(name)["step_max"] <= 0.0026
     context.close()
+
+
+def test_export_panel_downloads_a_program(page, studio, tmp_path):
+    page.get_by_role("tab", name="Export").click()
+    with page.expect_download() as info:
+        page.get_by_role("button", name="Download program").click()
+    target = tmp_path / info.value.suggested_filename
+    info.value.save_as(target)
+    text = target.read_text()
+    name = studio.state.selected_path
+    assert target.name == f"{name}.script"
+    assert text.startswith(f"def {name}():") and text.count("movel(pose_trans(frame, p[") == len(studio.state.derived(name).targets)
