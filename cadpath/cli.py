@@ -141,6 +141,55 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from cadpath.control.contact import CONTROLLERS, ContactSettings, Gains, metrics_table, simulate, tune
+    from cadpath.project import write_atomic
+
+    project = _open(args.project)
+    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    if name is None:
+        raise CadpathError("the project has no paths to simulate")
+    targets = project.targets(name)
+    settings = ContactSettings(
+        force_setpoint=args.force,
+        tolerance=args.tolerance,
+        stiffness=args.stiffness_n_mm * 1000.0,
+        roughness=args.roughness_mm / 1000.0,
+        noise=args.noise,
+        speed=args.speed_mm_s / 1000.0,
+        seed=args.seed,
+    )
+    gains = Gains()
+    if args.tune:
+        _progress(f"tuning the {args.controller} scaling factors on seeded surfaces")
+        result = tune(
+            float(targets.s[-1]),
+            settings,
+            gains,
+            controller=args.controller if args.controller != "none" else "fuzzy-pi",
+        )
+        gains = result.gains
+        print(
+            f"tuned: k_p {gains.k_p:.4g}, k_i {gains.k_i:.4g}, k_x {gains.k_x:.4g} (cost {result.start_cost:.3f} -> {result.cost:.3f})"
+        )
+    if args.rules:
+        gains = replace(gains, rules=args.rules)
+    runs = {}
+    for ctrl in CONTROLLERS:
+        _progress(f"simulating {ctrl!r} over {targets.s[-1] * 1e3:.0f} mm")
+        runs[ctrl] = simulate(float(targets.s[-1]), ctrl, settings, gains, target_s=targets.s)
+    print(
+        f"path {name!r}: {len(targets)} targets, {targets.s[-1] * 1e3:.1f} mm at {args.speed_mm_s:g} mm/s, set-point {args.force:g} N"
+    )
+    print(metrics_table(runs))
+    if args.output:
+        write_atomic(args.output, runs[args.controller].to_csv())
+        _progress(f"wrote the {args.controller!r} run to {args.output}")
+    return 0
+
+
 def build_parser(return_subparsers: bool = False) -> Any:
     """The argument parser with every library subcommand (and its subparsers, to add more)."""
     parser = argparse.ArgumentParser(prog="cadpath", description="Robot paths from CAD: discretize, check, export.")
@@ -181,6 +230,24 @@ def build_parser(return_subparsers: bool = False) -> Any:
     )
     exp.add_argument("--force", action="store_true", help="export even with unreachable targets (listed in the file)")
     exp.set_defaults(func=_cmd_export)
+
+    sim = sub.add_parser("simulate", help="simulate a force-controlled contact run along a path (every controller)")
+    sim.add_argument("project", help="project JSON file")
+    sim.add_argument("--path", help="the path (default: the first)")
+    sim.add_argument(
+        "--controller", choices=["none", "pi", "fuzzy-pi"], default="fuzzy-pi", help="the run written with -o"
+    )
+    sim.add_argument("--rules", choices=["paper", "macvicar-whelan"], help="Fuzzy-PI rule base (default paper)")
+    sim.add_argument("--force", type=float, default=10.0, help="force set-point [N]")
+    sim.add_argument("--tolerance", type=float, default=3.0, help="force band half-width [N]")
+    sim.add_argument("--stiffness-n-mm", type=float, default=50.0, help="contact stiffness [N/mm]")
+    sim.add_argument("--roughness-mm", type=float, default=0.4, help="surface irregularity amplitude [mm]")
+    sim.add_argument("--noise", type=float, default=0.3, help="force sensor noise [N]")
+    sim.add_argument("--speed-mm-s", type=float, default=10.0, help="path speed [mm/s]")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--tune", action="store_true", help="search the scaling factors first (scipy.optimize)")
+    sim.add_argument("-o", "--output", help="write the chosen controller's time series as CSV")
+    sim.set_defaults(func=_cmd_simulate)
     return (parser, sub) if return_subparsers else parser
 
 

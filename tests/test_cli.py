@@ -109,3 +109,13 @@ def test_export_with_taught_points(tmp_path, capsys):
     bad = ";".join(",".join(f"{v:.3f}" for v in p) for p in cad)
     assert main(["export", str(DEMO), "--format", "urscript", "-o", str(out), "--taught", bad]) == 2
     assert "side AB is off" in capsys.readouterr().err
+
+
+def test_simulate_prints_metrics_for_every_controller(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(DEMO), "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    for ctrl in ("none", "pi", "fuzzy-pi"):
+        assert re.search(rf"^{re.escape(ctrl)}\s+\d+", text, re.MULTILINE)
+    assert out.read_text().startswith("# cadpath contact run, controller 'fuzzy-pi'")
+    assert main(["simulate", str(DEMO), "--stiffness-n-mm", "0"]) == 2

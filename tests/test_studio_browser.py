@@ -213,4 +213,6 @@ def test_export_panel_downloads_a_program(page, studio, tmp_path):
     text = target.read_text()
     name = studio.state.selected_path
     assert target.name == f"{name}.script"
-    assert text.startswith(f"def {name}():") and text.count("movel(pose_trans(frame, p[") == len(studio.state.derived(name).targets)
+    assert text.startswith(f"def {name}():") and text.count("movel(pose_trans(frame, p[") == len(
+        studio.state.derived(name).targets
+    )
