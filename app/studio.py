@@ -60,6 +60,8 @@ class Studio:
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
         self.status_text = "Ready."
         self.q_path: np.ndarray | None = None
+        self._playing: threading.Thread | None = None
+        self._stop_play = threading.Event()
         self.view = SceneView(self.server, state, self._guard(self._on_mesh_click))
         self.view.on_key_moved = self._on_key_moved
         self._build_gui()
@@ -134,6 +136,7 @@ class Studio:
                 ),
                 title="Deviation from the intended curve",
                 aspect=1.6,
+                scales={"x": {"time": False}},
             )
             gui.add_markdown("**Nagata accuracy (Tables 1-2 setup)**\n\n" + _tables_markdown())
         with tabs.add_tab("Robot"):
@@ -152,6 +155,37 @@ class Studio:
             self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
             self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
             self.reach_md = gui.add_markdown("Not checked yet.")
+        with tabs.add_tab("Simulate"):
+            self.sim_force = gui.add_number("Set-point (N)", initial_value=10.0, min=0.1, max=500.0, step=0.5)
+            self.sim_tol = gui.add_number("Tolerance (N)", initial_value=3.0, min=0.0, max=100.0, step=0.5)
+            self.sim_stiff = gui.add_number("Stiffness (N/mm)", initial_value=50.0, min=0.1, max=10000.0, step=1.0)
+            self.sim_rough = gui.add_number("Irregularity (mm)", initial_value=0.4, min=0.0, max=5.0, step=0.05)
+            self.sim_noise = gui.add_number("Sensor noise (N)", initial_value=0.3, min=0.0, max=20.0, step=0.1)
+            self.sim_speed = gui.add_number("Path speed (mm/s)", initial_value=10.0, min=0.1, max=500.0, step=1.0)
+            self.sim_ctrl = gui.add_dropdown("Controller", ("fuzzy-pi", "pi"), initial_value="fuzzy-pi")
+            self.sim_rules = gui.add_dropdown("Rule base", ("paper", "macvicar-whelan"), initial_value="paper")
+            self.sim_kp = gui.add_number("K_P (1/N)", initial_value=0.10, min=1e-6, max=100.0, step=0.01)
+            self.sim_ki = gui.add_number("K_I (1/N)", initial_value=0.028, min=1e-6, max=100.0, step=0.001)
+            self.sim_kx = gui.add_number("K_X (mm)", initial_value=0.26, min=1e-6, max=10.0, step=0.01)
+            self.sim_seed = gui.add_number("Seed", initial_value=0, min=0, max=10**6, step=1)
+            self.sim_run = gui.add_button("Run")
+            self.sim_plot = gui.add_uplot(
+                data=(np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)),
+                series=(
+                    uplot.Series(label="discrete time"),
+                    uplot.Series(label="uncontrolled (N)", stroke="#d04040", width=1.5),
+                    uplot.Series(label="controlled (N)", stroke="#2060d0", width=1.5),
+                    uplot.Series(label="set-point (N)", stroke="#30a030", width=1),
+                ),
+                title="Contact force against discrete time",
+                aspect=1.4,
+                scales={"x": {"time": False}},
+            )
+            self.sim_md = gui.add_markdown("Run to compare the uncontrolled and the controlled run.")
+            self.replay_which = gui.add_dropdown("Replay", ("controlled", "uncontrolled"), initial_value="controlled")
+            self.replay_play = gui.add_button("Play / pause")
+            self.replay_speed = gui.add_dropdown("Replay speed", ("1x", "2x", "5x", "10x"), initial_value="5x")
+            self.replay_slider = gui.add_slider("Sample", min=0, max=1, step=1, initial_value=0)
         with tabs.add_tab("Export"):
             from cadpath.export import formats
 
@@ -198,6 +232,10 @@ class Studio:
         self.check.on_click(g(self._on_check))
         self.scrub.on_update(g(self._on_scrub))
         self.export_button.on_click(g(self._on_export))
+        self.sim_run.on_click(g(self._on_simulate))
+        self.replay_play.on_click(g(self._on_play))
+        self.replay_slider.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
+        self.replay_which.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
         self.save.on_click(g(lambda e: self._saved(self.state.save())))
         self.save_as.on_click(g(lambda e: self._saved(self.state.save(self.save_as_text.value.strip() or None))))
         self.download.on_click(g(self._on_download))
@@ -270,6 +308,105 @@ class Studio:
     def _saved(self, path: Path) -> None:
         self._set_status(f"saved {path.name}")
         self.file_md.content = f"Saved to `{path}`"
+
+    # -- simulation and replay -----------------------------------------------------------------
+
+    def _on_simulate(self, event: Any) -> None:
+        from cadpath.control.contact import ContactSettings, Gains, metrics_table
+
+        name = self._selected()
+        settings = ContactSettings(
+            force_setpoint=float(self.sim_force.value),
+            tolerance=float(self.sim_tol.value),
+            stiffness=float(self.sim_stiff.value) * 1000.0,
+            roughness=float(self.sim_rough.value) / 1000.0,
+            noise=float(self.sim_noise.value),
+            speed=float(self.sim_speed.value) / 1000.0,
+            seed=int(self.sim_seed.value),
+        )
+        gains = Gains(
+            float(self.sim_kp.value), float(self.sim_ki.value), float(self.sim_kx.value) / 1000.0, self.sim_rules.value
+        )
+        if self.state.reach(name) is None:
+            raise StudioError(f"path {name!r} has no targets")
+        runs = self.state.simulate(name, settings, gains, self.sim_ctrl.value)
+        none, ctrl = runs["none"], runs[self.sim_ctrl.value]
+        every = max(1, len(none.time) // 2000)  # the plot needs no more than ~2000 points
+        self.sim_plot.data = (
+            none.discrete_time[::every],
+            none.force[::every],
+            ctrl.force[::every],
+            np.full(len(none.time[::every]), settings.force_setpoint),
+        )
+        self.sim_md.content = "```\n" + metrics_table(runs) + "\n```"
+        self.replay_slider.max = len(none.time) - 1
+        self._show_sample(0)
+        self._set_status(f"simulated {name!r}: uncontrolled and {self.sim_ctrl.value}")
+
+    def _replay_run(self) -> Any:
+        if self.state.simulation is None:
+            raise StudioError("run a simulation first")
+        runs = self.state.simulation[1]
+        return (
+            runs["none"]
+            if self.replay_which.value == "uncontrolled"
+            else next(r for c, r in runs.items() if c != "none")
+        )
+
+    def _show_sample(self, k: int) -> None:
+        if self.state.simulation is None:
+            return
+        name = self.state.simulation[0]
+        run = self._replay_run()
+        k = int(np.clip(k, 0, len(run.time) - 1))
+        pos, z, q = self.state.replay_state(name, run, k)
+        f = float(run.force_true[k])
+        band = run.settings.tolerance
+        color = (150, 150, 150) if f <= 0 else ((40, 190, 70) if abs(f - run.setpoint) <= band else (230, 60, 30))
+        length = 0.002 + 0.0015 * min(f, 200.0)  # 1.5 mm per newton
+        self.server.scene.add_arrows(
+            "/sim/force",
+            np.array([[pos - z * length, pos]]),
+            np.array([color]),
+            shaft_radius=0.0012,
+            head_radius=0.003,
+            head_length=0.006,
+        )
+        lost = (~run.contact) & (~run.stopped)
+        if lost.any():
+            idx = np.flatnonzero(lost)[:: max(1, int(lost.sum()) // 400)]
+            pts = np.array([self.state.replay_state(name, run, int(i))[0] for i in idx])
+            self.server.scene.add_point_cloud(
+                "/sim/lost", pts.astype(np.float32), (230, 40, 40), point_size=0.004, point_shape="circle"
+            )
+        if q is not None:
+            self.view.draw_robot(q)
+        state = "safety stop" if run.stopped[k] else ("no contact" if f <= 0 else f"{f:.1f} N")
+        self._set_status(f"{run.controller} run, discrete time {run.discrete_time[k]:.1f}: {state}")
+
+    def _on_play(self, event: Any) -> None:
+        if self.state.simulation is None:
+            raise StudioError("run a simulation first")
+        if self._playing is not None and self._playing.is_alive():
+            self._stop_play.set()
+            return
+        self._stop_play = threading.Event()
+
+        def loop() -> None:
+            fps = 15.0
+            while not self._stop_play.is_set():
+                run = self._replay_run()
+                speed = float(self.replay_speed.value.rstrip("x"))
+                step = max(1, int(speed / (fps * run.settings.period)))
+                k = int(self.replay_slider.value) + step
+                if k >= len(run.time):
+                    break
+                self.replay_slider.value = k  # type: ignore[misc]  # viser's slider setter is untyped
+                self._show_sample(k)
+                time.sleep(1.0 / fps)
+
+        self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-replay")
+        self._playing.start()
 
     def _on_export(self, event: Any) -> None:
         choice = self.export_frame.value

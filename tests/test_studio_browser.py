@@ -216,3 +216,21 @@ def test_export_panel_downloads_a_program(page, studio, tmp_path):
     assert text.startswith(f"def {name}():") and text.count("movel(pose_trans(frame, p[") == len(
         studio.state.derived(name).targets
     )
+
+
+def test_simulation_panel_runs_and_replays(page, studio):
+    page.get_by_role("tab", name="Simulate").click()
+    page.get_by_role("button", name="Run").click()
+    wait_for(lambda: studio.state.simulation is not None and "simulated" in studio.status_text, timeout=60, what="the simulation")
+    runs = studio.state.simulation[1]
+    assert runs["fuzzy-pi"].metrics["peak_force_n"] < runs["none"].metrics["peak_force_n"]
+    page.wait_for_function("() => document.querySelectorAll('.uplot').length >= 1", timeout=20000)
+    page.get_by_role("button", name="Play / pause").click()
+    wait_for(lambda: studio.replay_slider.value > 50, timeout=30, what="the replay to advance")
+    page.get_by_role("button", name="Play / pause").click()  # pause
+    time.sleep(1.0)
+    k = studio.replay_slider.value
+    time.sleep(0.5)
+    assert studio.replay_slider.value == k  # paused
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/sim/force']", timeout=10000)
+    screenshot(page, "04_simulation_replay.png")

@@ -184,3 +184,19 @@ def test_export_files_refuse_unreachable_unless_forced(state):
         state.export_files("seam", "rapid")
     ((name, text),) = state.export_files("seam", "rapid", force=True)
     assert name == "seam.mod" and "WARNING: exported although targets" in text
+
+
+def test_simulation_and_replay_positions(state):
+    runs = state.simulate("seam")
+    assert set(runs) == {"none", "fuzzy-pi"}
+    assert runs["fuzzy-pi"].metrics["peak_force_n"] < runs["none"].metrics["peak_force_n"]
+    state.reach("seam")
+    run = runs["fuzzy-pi"]
+    t = state.derived("seam").targets
+    pos, z, q = state.replay_state("seam", run, 0)
+    np.testing.assert_allclose(pos, t.positions[0] + t.poses[0, :3, 2] * run.u[0], atol=1e-12)
+    pos_end, _, q_end = state.replay_state("seam", run, len(run.time) - 1)
+    np.testing.assert_allclose(pos_end, t.positions[-1] + t.poses[-1, :3, 2] * run.u[-1], atol=1e-9)
+    assert q is not None and q_end is not None
+    with pytest.raises(StudioError, match="'pi' or 'fuzzy-pi'"):
+        state.simulate("seam", controller="none")

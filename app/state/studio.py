@@ -94,6 +94,7 @@ class StudioState:
     lock: threading.RLock = field(default_factory=threading.RLock)
 
     def __post_init__(self) -> None:
+        self.simulation: tuple[str, dict[str, Any]] | None = None
         self._derived: dict[str, tuple[str, Derived]] = {}
         self._reach: dict[str, tuple[str, Any]] = {}
         self._robot: tuple[str, Any, Any] | None = None
@@ -450,6 +451,48 @@ class StudioState:
             self.commit(doc)
         except CadpathError as err:
             raise StudioError(f"robot change refused: {err}") from err
+
+    # -- force-control simulation ---------------------------------------------------------------
+
+    def simulate(
+        self, name: str, settings: Any = None, gains: Any = None, controller: str = "fuzzy-pi"
+    ) -> dict[str, Any]:
+        """The uncontrolled run and the controlled one along a path: ``{"none": run, controller: run}``."""
+        from cadpath.control.contact import simulate
+
+        d = self.derived(name)
+        if d is None:
+            raise StudioError(f"path {name!r} has no targets to simulate")
+        if controller not in ("pi", "fuzzy-pi"):
+            raise StudioError(f"the controlled run uses 'pi' or 'fuzzy-pi', got {controller!r}")
+        length = float(d.targets.s[-1])
+        runs = {c: simulate(length, c, settings, gains, target_s=d.targets.s) for c in ("none", controller)}
+        self.simulation = (name, runs)
+        return runs
+
+    def replay_state(
+        self, name: str, run: Any, k: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+        """Where the tool is at sample k of a run: TCP position (3,), tool z (3,), joints (6,) or None.
+
+        The tool sits on the path at the sample's target index, moved by the correction u along
+        its axis; the robot's joints are interpolated between the targets' solutions.
+        """
+        d = self.derived(name)
+        if d is None:
+            raise StudioError(f"path {name!r} has no targets")
+        t = d.targets
+        x = float(np.clip(run.discrete_time[k], 0, len(t) - 1))
+        i = min(int(x), len(t) - 2) if len(t) > 1 else 0
+        f = x - i if len(t) > 1 else 0.0
+        j = min(i + 1, len(t) - 1)
+        pos = (1 - f) * t.positions[i] + f * t.positions[j]
+        z = (1 - f) * t.poses[i, :3, 2] + f * t.poses[j, :3, 2]
+        z = z / np.linalg.norm(z)
+        pos = pos + z * float(run.u[k])
+        report = self.reach(name, compute=False)
+        q = None if report is None else (1 - f) * report.q[i] + f * report.q[j]
+        return pos, z, q
 
     # -- export ------------------------------------------------------------------------------
 
