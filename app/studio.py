@@ -48,6 +48,21 @@ def _tables_markdown() -> str:
     return "\n".join(rows)
 
 
+def _surface_image(rules: str) -> np.ndarray:
+    """The Fuzzy-PI control surface as an RGB image (e to the right, de up): blue -1, white 0, red +1."""
+    from cadpath.control.fuzzy import control_surface
+
+    _, _, du = control_surface(rules, 121)
+    du = du[::-1]  # de up
+    red = np.clip(1.0 + np.minimum(du, 0.0), 0.0, 1.0)
+    blue = np.clip(1.0 - np.maximum(du, 0.0), 0.0, 1.0)
+    green = np.minimum(red, blue)
+    img = (np.stack([red * 0 + np.where(du >= 0, 1.0, red), green, np.where(du <= 0, 1.0, blue)], axis=2) * 255).astype(
+        np.uint8
+    )
+    return np.repeat(np.repeat(img, 2, axis=0), 2, axis=1)
+
+
 class Studio:
     """The running studio: server, scene view and panels around one :class:`StudioState`."""
 
@@ -182,6 +197,8 @@ class Studio:
                 scales={"x": {"time": False}},
             )
             self.sim_md = gui.add_markdown("Run to compare the uncontrolled and the controlled run.")
+            gui.add_markdown("**Control surface** du(e, de) of the rule base (e right, de up; blue -1, red +1)")
+            self.surface_image = gui.add_image(_surface_image("paper"), format="png")
             self.replay_which = gui.add_dropdown("Replay", ("controlled", "uncontrolled"), initial_value="controlled")
             self.replay_play = gui.add_button("Play / pause")
             self.replay_speed = gui.add_dropdown("Replay speed", ("1x", "2x", "5x", "10x"), initial_value="5x")
@@ -236,6 +253,9 @@ class Studio:
         self.replay_play.on_click(g(self._on_play))
         self.replay_slider.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
         self.replay_which.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
+        self.sim_rules.on_update(
+            g(lambda e: setattr(self.surface_image, "image", _surface_image(self.sim_rules.value)))
+        )
         self.save.on_click(g(lambda e: self._saved(self.state.save())))
         self.save_as.on_click(g(lambda e: self._saved(self.state.save(self.save_as_text.value.strip() or None))))
         self.download.on_click(g(self._on_download))

@@ -194,7 +194,8 @@ def test_simulation_and_replay_positions(state):
     run = runs["fuzzy-pi"]
     t = state.derived("seam").targets
     pos, z, q = state.replay_state("seam", run, 0)
-    np.testing.assert_allclose(pos, t.positions[0] + t.poses[0, :3, 2] * run.u[0], atol=1e-12)
+    np.testing.assert_allclose(z, t.poses[0, :3, 2], atol=1e-12)  # the tool axis, at target 0
+    np.testing.assert_allclose(pos, t.positions[0] + z * run.u[0], atol=1e-12)
     pos_end, _, q_end = state.replay_state("seam", run, len(run.time) - 1)
     np.testing.assert_allclose(pos_end, t.positions[-1] + t.poses[-1, :3, 2] * run.u[-1], atol=1e-9)
     assert q is not None and q_end is not None
