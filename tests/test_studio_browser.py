@@ -221,7 +221,11 @@ def test_export_panel_downloads_a_program(page, studio, tmp_path):
 def test_simulation_panel_runs_and_replays(page, studio):
     page.get_by_role("tab", name="Simulate").click()
     page.get_by_role("button", name="Run").click()
-    wait_for(lambda: studio.state.simulation is not None and "simulated" in studio.status_text, timeout=60, what="the simulation")
+    wait_for(
+        lambda: studio.state.simulation is not None and "simulated" in studio.status_text,
+        timeout=60,
+        what="the simulation",
+    )
     runs = studio.state.simulation[1]
     assert runs["fuzzy-pi"].metrics["peak_force_n"] < runs["none"].metrics["peak_force_n"]
     page.wait_for_function("() => document.querySelectorAll('.uplot').length >= 1", timeout=20000)
