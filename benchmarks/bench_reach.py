@@ -4,8 +4,8 @@ Run: ``python benchmarks/bench_reach.py [--targets N] [--peer-sample M]``.
 
 Measured in one run:
 - cadpath ``check_reachability`` without collisions (closed-form IK of all 8 branches, FK
-  verification, limits, branch choice, singularity, jumps), and again with collisions against a
-  table and a work-piece;
+  verification, limits, branch choice, singularity, jumps), and again with collisions against the
+  demo cell (table, fixture, work-piece), on the demo project's seam discretized to N targets;
 - a plain Pinocchio damped-least-squares loop in Python, each target from a random seed (as a
   naive checker treats independent targets), on a sample of the targets;
 - Robotics Toolbox for Python's C++ ``ik_LM`` on the same sample, when it is installed (the
@@ -21,14 +21,12 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import trimesh
 
-from cadpath.demo import demo_path
+from cadpath.project import Project
 from cadpath.reach import CollisionChecker, check_reachability
-from cadpath.robot import load_robot
 from cadpath.robot.robot import Robot
 
-TCP = np.array([[1.0, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.12], [0, 0, 0, 1]])
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def best_of(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
@@ -86,16 +84,15 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
 
-    robot = load_robot("ur5", tcp=TCP)
-    path = demo_path(step=0.6229 / args.targets)
-    targets = path.discretize()
+    project = Project.open(ROOT / "assets" / "demo" / "project.json")
+    length = float(project.targets("seam").s[-1])
+    for seg in project.doc.paths[0].segments:
+        seg.step = length / args.targets
+    targets = project.targets("seam")
+    robot = project.robot()
     poses = targets.poses
     n = len(poses)
-    table = trimesh.creation.box(extents=[1.2, 1.2, 0.04])
-    table.apply_translation([0.35, 0.0, -0.021])
-    piece = trimesh.creation.box(extents=[0.3, 0.5, 0.05])
-    piece.apply_translation([0.42, -0.02, 0.03])
-    checker = CollisionChecker(robot, {"table": table, "work-piece": piece})
+    checker = CollisionChecker(robot, project.cell().world_meshes())
 
     report = check_reachability(robot, targets, collisions=False)
     t_plain = best_of(lambda: check_reachability(robot, targets, collisions=False), args.repeat)
@@ -108,7 +105,7 @@ def main() -> None:
     rtb = rtb_loop(robot, sample, rng)
 
     us = 1e6
-    print(f"targets: {n:,} on the demo path (UR5, 120 mm TCP); reachable {report.fraction * 100:.1f} %")
+    print(f"targets: {n:,} on the demo project's seam (UR5, 120 mm TCP); reachable {report.fraction * 100:.1f} %")
     print(f"  with collisions: {full.summary().splitlines()[1]}")
     print(
         f"cadpath check, no collisions:   {t_plain * 1e3:8.1f} ms  {t_plain / n * us:8.2f} us/target (best of {args.repeat})"
