@@ -48,6 +48,19 @@ def _tables_markdown() -> str:
     return "\n".join(rows)
 
 
+def _parse_taught(text: str) -> np.ndarray | None:
+    """Three taught points "x,y,z; x,y,z; x,y,z" [mm], or None for an empty field."""
+    if not text.strip():
+        return None
+    try:
+        pts = np.array([[float(v) for v in p.split(",")] for p in text.split(";")])
+    except ValueError:
+        pts = np.zeros(0)
+    if pts.shape != (3, 3):
+        raise StudioError(f"taught points must be three 'x,y,z' in mm separated by ';', got {text!r}")
+    return pts
+
+
 def _surface_image(rules: str) -> np.ndarray:
     """The Fuzzy-PI control surface as an RGB image (e to the right, de up): blue -1, white 0, red +1."""
     from cadpath.control.fuzzy import control_surface
@@ -166,6 +179,9 @@ class Studio:
             self.tcp_z = gui.add_number(
                 "TCP length (mm)", initial_value=float(np.asarray(self.state.doc.robot.tcp)[2, 3] * 1e3), step=1.0
             )
+            self.pin_shoulder = gui.add_dropdown("Shoulder", ("free", "+", "-"), initial_value="free")
+            self.pin_elbow = gui.add_dropdown("Elbow", ("free", "+", "-"), initial_value="free")
+            self.pin_wrist = gui.add_dropdown("Wrist", ("free", "+", "-"), initial_value="free")
             self.check = gui.add_button("Check reachability")
             self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
             self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
@@ -217,6 +233,11 @@ class Studio:
                 "Table rotation", ("quaternion", "euler_zyx", "euler_xyz", "rotvec")
             )
             self.export_force = gui.add_checkbox("Export unreachable targets too", initial_value=False)
+            self.export_taught = gui.add_text(
+                "Taught frame points (mm)",
+                initial_value="",
+                hint="x,y,z; x,y,z; x,y,z in the robot base frame; empty: the CAD frame",
+            )
             self.export_button = gui.add_button("Download program")
             self.export_md = gui.add_markdown("Targets are written in the chosen work frame.")
         with tabs.add_tab("File"):
@@ -247,6 +268,8 @@ class Studio:
         self.base_yaw.on_update(g(self._on_base))
         self.tcp_z.on_update(g(self._on_tcp))
         self.check.on_click(g(self._on_check))
+        for pin_handle in (self.pin_shoulder, self.pin_elbow, self.pin_wrist):
+            pin_handle.on_update(g(self._on_pin))
         self.scrub.on_update(g(self._on_scrub))
         self.export_button.on_click(g(self._on_export))
         self.sim_run.on_click(g(self._on_simulate))
@@ -310,6 +333,10 @@ class Studio:
         self.view.color_mode = "reachability"
         self.refresh()
         self._set_status(f"reachability of {name!r}: {report.fraction * 100:.1f} % of {len(report)} targets")
+
+    def _on_pin(self, event: Any) -> None:
+        sign = {"free": 0, "+": 1, "-": -1}
+        self.state.set_config(sign[self.pin_shoulder.value], sign[self.pin_wrist.value], sign[self.pin_elbow.value])
 
     def _on_scrub(self, event: Any) -> None:
         if self.q_path is not None and len(self.q_path):
@@ -441,10 +468,15 @@ class Studio:
             force=bool(self.export_force.value),
             units=self.export_units.value,
             rotation=self.export_rotation.value,
+            taught_mm=_parse_taught(self.export_taught.value),
         )
         for filename, text in files:
             event.client.send_file_download(filename, text.encode("utf-8"), save_immediately=True)
-        self.export_md.content = "Wrote " + ", ".join(f"`{f}`" for f, _ in files)
+        self.export_md.content = (
+            "Wrote "
+            + ", ".join(f"`{f}`" for f, _ in files)
+            + (f"  \n{self.state.calibration_report}" if self.state.calibration_report else "")
+        )
         self._set_status(f"exported {name!r} as {self.export_format.value}")
 
     def _on_download(self, event: Any) -> None:

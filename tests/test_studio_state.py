@@ -201,3 +201,22 @@ def test_simulation_and_replay_positions(state):
     assert q is not None and q_end is not None
     with pytest.raises(StudioError, match="'pi' or 'fuzzy-pi'"):
         state.simulate("seam", controller="none")
+
+
+def test_pinned_configuration_and_calibrated_export(state):
+    state.set_config(elbow=-1)
+    report = state.reach("seam")
+    from cadpath.robot import branch_signs
+
+    assert all(branch_signs(b)[2] == -1 for b in report.branch if b >= 0)
+    state.set_config()
+    cad = np.array(state.doc.frames[0].points) * 1000.0
+    ((_, text),) = state.export_files("seam", "urscript", taught_mm=cad + [2.0, 0.0, 0.0])
+    assert "frame = p[0.302000000, -0.120000000, 0.055000000" in text
+    assert "matches the CAD one" in state.calibration_report
+    bad = cad.copy()
+    bad[2, 1] += 15.0
+    with pytest.raises(StudioError, match="check for a mistyped or mistaught point"):
+        state.export_files("seam", "urscript", taught_mm=bad)
+    with pytest.raises(StudioError, match=r"\+1, -1 or 0"):
+        state.set_config(elbow=2)

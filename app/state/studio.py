@@ -94,6 +94,9 @@ class StudioState:
     lock: threading.RLock = field(default_factory=threading.RLock)
 
     def __post_init__(self) -> None:
+        self.calibration_report = ""
+        self.config: dict[str, int] = {}
+        """Pinned IK configuration for the reachability check, e.g. {"elbow": 1}."""
         self.simulation: tuple[str, dict[str, Any]] | None = None
         self._derived: dict[str, tuple[str, Derived]] = {}
         self._reach: dict[str, tuple[str, Any]] = {}
@@ -410,14 +413,18 @@ class StudioState:
         d = self.derived(name)
         if d is None:
             return None
-        key = self._path(self.doc, name).model_dump_json() + self.doc.robot.model_dump_json()
+        key = (
+            self._path(self.doc, name).model_dump_json()
+            + self.doc.robot.model_dump_json()
+            + str(sorted(self.config.items()))
+        )
         cached = self._reach.get(name)
         if cached is not None and cached[0] == key:
             return cached[1]
         if not compute:
             return None
         robot, checker = self.robot()
-        report = check_reachability(robot, d.targets, cell=checker)
+        report = check_reachability(robot, d.targets, cell=checker, config=self.config or None)
         self._reach[name] = (key, report)
         return report
 
@@ -496,6 +503,14 @@ class StudioState:
 
     # -- export ------------------------------------------------------------------------------
 
+    def set_config(self, shoulder: int = 0, wrist: int = 0, elbow: int = 0) -> None:
+        """Pin IK configuration signs (+1 or -1; 0 leaves that choice free) and recheck."""
+        for label, value in (("shoulder", shoulder), ("wrist", wrist), ("elbow", elbow)):
+            if value not in (-1, 0, 1):
+                raise StudioError(f"{label} must be +1, -1 or 0 (free), got {value!r}")
+        self.config = {k: v for k, v in (("shoulder", shoulder), ("wrist", wrist), ("elbow", elbow)) if v}
+        self._notify()
+
     def export_files(
         self,
         name: str,
@@ -507,17 +522,36 @@ class StudioState:
         force: bool = False,
         units: str = "mm",
         rotation: str = "quaternion",
+        taught_mm: Any = None,
     ) -> list[tuple[str, str]]:
         """The files of a path exported in a format: ``[(file name, text)]`` (two for KRL).
 
-        Refuses a path with unreachable targets unless ``force`` (the files then list them).
+        Refuses a path with unreachable targets unless ``force`` (the files then list them). With
+        ``taught_mm`` (the work frame's three points as taught on the robot, mm, base frame) the
+        program uses the calibrated real frame, and a taught triangle that does not match the CAD
+        one is refused unless ``force``.
         """
-        from cadpath.export import export, extension, split_krl
+        from cadpath.export import calibrate, export, extension, split_krl
 
         if self.derived(name) is None:
             raise StudioError(f"path {name!r} has no targets to export")
         report = self.reach(name)
-        job = self.project.export_job(name, frame=frame, speed=speed, blend=blend, report=report, force=force)
+        real = None
+        self.calibration_report = ""
+        if taught_mm is not None:
+            frame_name = frame if frame not in (None, "world") else self._path(self.doc, name).frame
+            cad = next((f.points for f in self.doc.frames if f.name == frame_name), None)
+            if cad is None:
+                raise StudioError("calibration needs a work frame: choose one, or give the path a frame")
+            cal = calibrate(cad, taught_mm)
+            self.calibration_report = cal.report()
+            if not cal.ok and not force:
+                raise StudioError(cal.report())
+            real = cal.frame
+            frame = frame_name
+        job = self.project.export_job(
+            name, frame=frame, speed=speed, blend=blend, report=report, force=force, real_frame=real
+        )
         options = {"units": units, "rotation": rotation} if fmt in ("csv", "json") else {}
         text = export(job, fmt, **options)
         if fmt == "krl":
