@@ -24,6 +24,7 @@ from app.scene import SceneView
 from app.state import COLOR_MODES, MODE_LABELS, MODES, StudioError, StudioState
 from app.state.studio import FRAME_RULES
 from cadpath.errors import CadpathError
+from cadpath.export.calibration import parse_taught
 from cadpath.path.tables import table1_sections, table2_sections
 
 log = logging.getLogger("cadpath.studio")
@@ -46,19 +47,6 @@ def _tables_markdown() -> str:
         "Computed from eqs 11-20; the printed Tables 1-2 (-6.8 %, 2.5 %, -12.5 %, 3.5 %) cannot be reproduced (see README)."
     )
     return "\n".join(rows)
-
-
-def _parse_taught(text: str) -> np.ndarray | None:
-    """Three taught points "x,y,z; x,y,z; x,y,z" [mm], or None for an empty field."""
-    if not text.strip():
-        return None
-    try:
-        pts = np.array([[float(v) for v in p.split(",")] for p in text.split(";")])
-    except ValueError:
-        pts = np.zeros(0)
-    if pts.shape != (3, 3):
-        raise StudioError(f"taught points must be three 'x,y,z' in mm separated by ';', got {text!r}")
-    return pts
 
 
 def _surface_image(rules: str) -> np.ndarray:
@@ -468,7 +456,7 @@ class Studio:
             force=bool(self.export_force.value),
             units=self.export_units.value,
             rotation=self.export_rotation.value,
-            taught_mm=_parse_taught(self.export_taught.value),
+            taught_mm=parse_taught(self.export_taught.value) if self.export_taught.value.strip() else None,
         )
         for filename, text in files:
             event.client.send_file_download(filename, text.encode("utf-8"), save_immediately=True)

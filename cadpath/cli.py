@@ -77,20 +77,9 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _taught(text: str) -> Any:
-    import numpy as np
-
-    try:
-        pts = np.array([[float(v) for v in p.split(",")] for p in text.split(";")])
-    except ValueError:
-        pts = np.zeros(0)
-    if pts.shape != (3, 3):
-        raise CadpathError(f"--taught takes three points 'x,y,z;x,y,z;x,y,z' in mm, got {text!r}")
-    return pts
-
-
 def _cmd_export(args: argparse.Namespace) -> int:
     from cadpath.export import calibrate, export, extension, split_krl
+    from cadpath.export.calibration import parse_taught
     from cadpath.project import write_atomic
     from cadpath.reach import CollisionChecker, check_reachability
 
@@ -109,7 +98,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         if frame_name is None:
             raise CadpathError("--taught needs a work frame: give --frame or a path with a frame")
         cad = next(f.points for f in project.doc.frames if f.name == frame_name)
-        cal = calibrate(cad, _taught(args.taught))
+        cal = calibrate(cad, parse_taught(args.taught))
         _progress(cal.report())
         if not cal.ok and not args.force:
             raise CadpathError(cal.report() + "; use --force to export anyway")

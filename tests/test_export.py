@@ -269,3 +269,12 @@ def test_unreachable_targets_are_refused_unless_forced():
     job = project.export_job("seam", report=report, force=True)
     for fmt in ("urscript", "rapid", "krl", "csv"):
         assert f"WARNING: exported although targets {bad[0]}," in export(job, fmt)
+
+
+def test_parse_taught_points():
+    from cadpath.export.calibration import parse_taught
+
+    np.testing.assert_array_equal(parse_taught("1,2,3; 4,5,6;7,8,9"), [[1, 2, 3], [4, 5, 6], [7, 8, 9]])
+    for bad in ("1,2,3;4,5,6", "1,2;3,4;5,6", "a,b,c;1,2,3;4,5,6", "nan,1,2;1,2,3;4,5,6"):
+        with pytest.raises(ExportError, match="taught points must be three"):
+            parse_taught(bad)

@@ -51,6 +51,23 @@ class Calibration:
         )
 
 
+def parse_taught(text: str) -> FloatArray:
+    """Three taught points written ``"x,y,z; x,y,z; x,y,z"`` [mm] as a (3, 3) array.
+
+    Raises:
+        ExportError: anything but three comma-separated triples of numbers.
+    """
+    from cadpath.export.job import ExportError
+
+    try:
+        pts = np.array([[float(v) for v in p.split(",")] for p in text.split(";")])
+    except ValueError:
+        pts = np.zeros(0)
+    if pts.shape != (3, 3) or not np.all(np.isfinite(pts)):
+        raise ExportError(f"taught points must be three 'x,y,z' in mm separated by ';', got {text!r}")
+    return pts
+
+
 def _sides(p: FloatArray) -> FloatArray:
     return np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1)
 
