@@ -9,7 +9,7 @@ import numpy as np
 import viser
 
 from app.state import StudioState, colors_for
-from cadpath.path.orientation import quaternions_from_matrices
+from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 
 #: Most orientation triads drawn per path; more targets are subsampled evenly.
 MAX_TRIADS = 250
@@ -203,11 +203,8 @@ class SceneView:
         offset = tcp[:3, 3] - flange[:3, 3]
         length = float(np.linalg.norm(offset))
         if length > 1e-3:
-            z = offset / length
-            x = np.cross([0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0], z)
-            x /= np.linalg.norm(x)
-            rot = np.column_stack([x, np.cross(z, x), z])
-            wxyz = quaternions_from_matrices(rot[None])[0]
+            rot = rotations_from_approach(offset[None] / length, np.array([[1.0, 0.0, 0.0]]))  # a cylinder: any x
+            wxyz = quaternions_from_matrices(rot)[0]
             self.server.scene.add_cylinder(
                 "/tool",
                 radius=0.008,

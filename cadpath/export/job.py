@@ -11,6 +11,12 @@ from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 
 
+def program_name(name: str) -> str:
+    """A valid program / module name from a path name: other characters become ``_``."""
+    safe = "".join(c if c.isalnum() else "_" for c in name) or "path"
+    return safe if safe[:1].isalpha() else f"p_{safe}"
+
+
 class ExportError(CadpathError, ValueError):
     """An export that cannot be written as asked (unreachable targets, bad options)."""
 

@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from cadpath.export.job import ExportError, ExportJob
+from cadpath.export.job import ExportError, ExportJob, program_name
 from cadpath.export.rotations import ROTATIONS, convert
 from cadpath.path.targets import Targets
 
@@ -75,10 +75,7 @@ def table_json(job: ExportJob, *, units: str = "m", rotation: str = "quaternion"
 
 def targets_csv(targets: Targets, *, frame_name: str = "world", path_name: str = "path", header: bool = True) -> str:
     """A metres / quaternion CSV of :class:`Targets` already expressed in ``frame_name``."""
-    name = "".join(c if c.isalnum() else "_" for c in path_name) or "path"
-    job = ExportJob(
-        name if name[0].isalpha() else f"p_{name}", targets.poses, frame_name, s=targets.s, segment=targets.segment
-    )
+    job = ExportJob(program_name(path_name), targets.poses, frame_name, s=targets.s, segment=targets.segment)
     text = table_csv(job)
     return text if header else "".join(line + "\n" for line in text.splitlines() if line[:1].isdigit())
 

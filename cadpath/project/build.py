@@ -12,7 +12,7 @@ from cadpath.cell import Cell, Part, load_mesh
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.path.frames import frame_from_points, invert_pose
-from cadpath.path.orientation import poses_from, quaternions_from_matrices, rotations_from_approach
+from cadpath.path.orientation import rotations_from_approach
 from cadpath.path.segments import SEGMENT_KINDS, TOOL_DOWN, Segment
 from cadpath.path.targets import Path, Targets
 from cadpath.project.document import ProjectError, read_project, resolve_mesh, save_project
@@ -169,6 +169,7 @@ class Project:
             ExportError: the report fails targets and ``force`` is False (their indices listed).
         """
         from cadpath.export import ExportError, ExportJob
+        from cadpath.export.job import program_name
 
         frame_name = frame if frame is not None else self.path_doc(name).frame
         if frame_name == "world" and all(f.name != "world" for f in self.doc.frames):
@@ -186,9 +187,8 @@ class Project:
                     "fix them, or force the export (the file then lists them)"
                 )
             unreachable = tuple(bad)
-        safe = "".join(c if c.isalnum() else "_" for c in name)
         return ExportJob(
-            name=safe if safe[:1].isalpha() else f"p_{safe}",
+            name=program_name(name),
             poses=invert_pose(t_world_frame) @ world.poses,
             frame_name=frame_name or "world",
             frame=real_frame if real_frame is not None else invert_pose(base) @ t_world_frame,
@@ -213,11 +213,8 @@ def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targe
     idx = np.flatnonzero(np.isin(targets.segment, segments))
     if idx.size == 0:
         return targets
-    pos = targets.positions
-    _, normals, _ = cell.closest(pos[idx])
-    rot = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
-    quats = targets.quaternions
-    quats[idx] = quaternions_from_matrices(rot)
-    poses = poses_from(pos, quats)
+    _, normals, _ = cell.closest(targets.positions[idx])
+    poses = targets.poses.copy()
+    poses[idx, :3, :3] = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
     poses.flags.writeable = False
     return Targets(poses, targets.s, targets.segment)

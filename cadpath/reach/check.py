@@ -20,10 +20,6 @@ _TWO_PI = 2.0 * np.pi
 _CONFIG_KEYS = ("shoulder", "wrist", "elbow")
 
 
-def _wrap(a: FloatArray) -> FloatArray:
-    return np.pi - np.remainder(np.pi - a, _TWO_PI)
-
-
 def allowed_branches(config: Mapping[str, int] | None) -> NDArray[np.bool_]:
     """Mask (8,) of the IK branches matching a pinned configuration, e.g. ``{"elbow": +1}``."""
     mask = np.ones(8, dtype=bool)
@@ -75,7 +71,7 @@ class _Chooser:
             free = ~self.collides(self.q[i, cands]) if self.collides is not None else np.ones(len(cands), dtype=bool)
             score = {b: (bool(free[k]), self._first_invalid(i, b), float(manip[k])) for k, b in enumerate(cands)}
             return max(cands, key=lambda b: score[b])
-        dist = [float(np.max(np.abs(_wrap(self.q[i, b] - prev)))) for b in cands]
+        dist = [float(np.max(np.abs(ur_ik.wrap(self.q[i, b] - prev)))) for b in cands]
         return cands[int(np.argmin(dist))]
 
     def run(self, q_start: FloatArray | None) -> tuple[FloatArray, NDArray[np.int64]]:
@@ -94,14 +90,14 @@ class _Chooser:
             j = self._first_invalid(i, cur)
             run = self.q[i:j, cur]
             start = run[0] if prev is None else _nearest_within(run[0], prev, lower, upper)
-            diffs = _wrap(np.diff(run, axis=0))
+            diffs = ur_ik.wrap(np.diff(run, axis=0))
             qrun = start + np.concatenate([np.zeros((1, 6)), np.cumsum(diffs, axis=0)])
             big = np.flatnonzero(np.max(np.abs(diffs), axis=1) > self.options.max_joint_step)
             switch = -1
             if big.size:  # a jump inside the run: is another branch continuous there?
                 t = i + int(big[0]) + 1
                 other = self._pick(t, qrun[t - i - 1], exclude=cur)
-                if other >= 0 and np.max(np.abs(_wrap(self.q[t, other] - qrun[t - i - 1]))) < np.max(
+                if other >= 0 and np.max(np.abs(ur_ik.wrap(self.q[t, other] - qrun[t - i - 1]))) < np.max(
                     np.abs(diffs[big[0]])
                 ):
                     j, switch = t, other
@@ -186,8 +182,7 @@ def check_reachability(
     for k in np.flatnonzero(~has):
         if not any_solved[k]:
             reason[k] = "unreachable"
-            flange = robot.tool_to_flange_in_base(poses[k : k + 1])[0]
-            dh_pose = np.diag([-1.0, -1.0, 1.0, 1.0]) @ flange
+            dh_pose = robot.flange_in_dh(poses[k : k + 1])[0]
             detail[k] = ur_ik.explain(robot.dh, dh_pose[:3, :3], dh_pose[:3, 3])
         elif not in_limits[k]:
             reason[k] = "joint_limit"

@@ -18,6 +18,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray
+from cadpath.path.frames import invert_pose
+from cadpath.path.orientation import rotations_from_approach
 from cadpath.robot.robot import Robot
 
 #: Robot links never checked against the cell: the base sits on its mounting surface.
@@ -65,7 +67,7 @@ class CollisionChecker:
         self.robot = robot
         geom = robot.collision_model.copy()
         robot_geoms = {g.name: i for i, g in enumerate(geom.geometryObjects)}
-        base_inv = np.linalg.inv(robot.base)
+        base_inv = invert_pose(robot.base)
         parts: dict[str, int] = {}
         for name, mesh in (cell or {}).items():
             obj = pin.GeometryObject(f"cell:{name}", 0, 0, pin.SE3(base_inv), _bvh(mesh))
@@ -76,11 +78,7 @@ class CollisionChecker:
         if length > 1e-3:
             flange = robot.model.frames[robot.flange_id]
             axis = offset / np.linalg.norm(offset)
-            rot = np.eye(3)
-            rot[:, 2] = axis
-            rot[:, 0] = np.cross([0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0], axis)
-            rot[:, 0] /= np.linalg.norm(rot[:, 0])
-            rot[:, 1] = np.cross(axis, rot[:, 0])
+            rot = rotations_from_approach(axis[None], np.array([[1.0, 0.0, 0.0]]))[0]  # a cylinder: any x
             local = np.eye(4)
             local[:3, :3], local[:3, 3] = rot, axis * length / 2.0
             place = flange.placement.homogeneous @ local

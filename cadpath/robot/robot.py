@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray, _show, as_array
 from cadpath.errors import GeometryError
+from cadpath.path.frames import invert_pose
 from cadpath.robot import ur_ik
 from cadpath.robot.kinematics import Chain
 from cadpath.robot.models import RobotSpec, URParameters, share_dir, spec
@@ -140,7 +141,11 @@ class Robot:
 
     def tool_to_flange_in_base(self, poses: FloatArray) -> FloatArray:
         """``T_base_flange`` from ``T_world_tool``, shape (N, 4, 4)."""
-        return np.linalg.inv(self.base) @ poses @ np.linalg.inv(self.tcp)
+        return invert_pose(self.base) @ poses @ invert_pose(self.tcp)
+
+    def flange_in_dh(self, T_world_tool: FloatArray) -> FloatArray:
+        """Flange poses in the DH base frame the closed-form IK works in, shape (N, 4, 4)."""
+        return _RZ_PI @ self.tool_to_flange_in_base(T_world_tool)
 
     def solve_ik(self, T_world_tool: Any, *, verify: str = "batch") -> IKSolution:
         """All closed-form IK branches of tool poses, verified by forward kinematics.
@@ -166,7 +171,7 @@ class Robot:
 
     def _solve_ik(self, poses: FloatArray, verify: str) -> IKSolution:
         flange = self.tool_to_flange_in_base(poses)
-        dh_pose = _RZ_PI @ flange
+        dh_pose = _RZ_PI @ flange  # as flange_in_dh, reusing the flange poses for the check below
         qs, solved = ur_ik.solve(self.dh, dh_pose[:, :3, :3], dh_pose[:, :3, 3])  # (6, 8, N), (8, N)
         n = len(poses)
         qs, solved = self._resolve_wrist_singular(dh_pose, qs, solved)
@@ -174,7 +179,7 @@ class Robot:
         if verify == "batch":
             rot, pos = self.chain.forward(flat)  # (3, 3, 8N), (3, 8N)
         else:
-            mats = np.linalg.inv(self.base) @ self.fk_pinocchio(flat.T) @ np.linalg.inv(self.tcp)
+            mats = self.tool_to_flange_in_base(self.fk_pinocchio(flat.T))
             rot, pos = np.moveaxis(mats[:, :3, :3], 0, -1), mats[:, :3, 3].T
         want_rot = np.moveaxis(flange[:, :3, :3], 0, -1)[:, :, None, :]  # (3, 3, 1, N)
         want_pos = flange[:, :3, 3].T[:, None, :]  # (3, 1, N)

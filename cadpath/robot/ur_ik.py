@@ -119,17 +119,17 @@ def solve(
 
     shape = (2, 2, 2, n)
     out = np.empty((6, 2, 2, 2, n))
-    out[0] = _wrap(q1)[:, None, None]
-    out[1] = _wrap(q2)
+    out[0] = wrap(q1)[:, None, None]
+    out[1] = wrap(q2)
     out[2] = q3
-    out[3] = _wrap(q4)
+    out[3] = wrap(q4)
     out[4] = q5[:, :, None]
     out[5] = q6[:, :, None]
     solved = np.broadcast_to(ok1 & ok5[:, None, None, :] & ok3[:, :, None, :], shape).reshape(8, n)
     return out.reshape(6, 8, n), solved
 
 
-def _wrap(angle: FloatArray) -> FloatArray:
+def wrap(angle: FloatArray) -> FloatArray:
     """Angles wrapped to (-pi, pi]."""
     return np.pi - np.remainder(np.pi - angle, 2.0 * np.pi)
 
