@@ -128,6 +128,17 @@ class SceneView:
         nodes.append(
             self.server.scene.add_point_cloud(f"{base}/targets", pos, colors, point_size=0.003, point_shape="circle")
         )
+        d_app = float(self.state.approach)
+        if d_app > 0:
+            # approach onto the first target and retract from the last, along the tool axis
+            ends = np.stack([t.poses[0], t.poses[-1]])
+            back = ends[:, :3, 3] - d_app * ends[:, :3, 2]
+            pts = np.stack([np.stack([back[0], ends[0, :3, 3]]), np.stack([ends[1, :3, 3], back[1]])])
+            nodes.append(
+                self.server.scene.add_line_segments(
+                    f"{base}/approach", pts.astype(np.float32), (0, 200, 230), thickness=0.0012, thickness_units="world"
+                )
+            )
         pick = np.unique(np.linspace(0, len(t) - 1, min(len(t), MAX_TRIADS)).round().astype(int))
         nodes.append(
             self.server.scene.add_batched_axes(

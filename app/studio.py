@@ -24,7 +24,8 @@ from app.scene import SceneView
 from app.state import COLOR_MODES, MODE_LABELS, MODES, StudioError, StudioState
 from app.state.studio import FRAME_RULES
 from cadpath.errors import CadpathError
-from cadpath.export.calibration import parse_taught
+from cadpath.export import ExportOptions
+from cadpath.export.calibration import parse_joints, parse_taught
 from cadpath.path.tables import table1_sections, table2_sections
 
 log = logging.getLogger("cadpath.studio")
@@ -220,6 +221,12 @@ class Studio:
             self.export_rotation = gui.add_dropdown(
                 "Table rotation", ("quaternion", "euler_zyx", "euler_xyz", "rotvec")
             )
+            self.export_approach = gui.add_number(
+                "Approach / retract (mm)", initial_value=20.0, min=0.0, max=1000.0, step=1.0
+            )
+            self.export_arcs = gui.add_dropdown("Arcs", ("circular", "linear"), initial_value="circular")
+            self.export_home = gui.add_text("Home joints (deg)", initial_value="", hint="j1,...,j6; empty: no home")
+            self.export_payload = gui.add_number("Tool mass (kg)", initial_value=1.0, min=0.0, max=100.0, step=0.1)
             self.export_force = gui.add_checkbox("Export unreachable targets too", initial_value=False)
             self.export_taught = gui.add_text(
                 "Taught frame points (mm)",
@@ -260,6 +267,7 @@ class Studio:
             pin_handle.on_update(g(self._on_pin))
         self.scrub.on_update(g(self._on_scrub))
         self.export_button.on_click(g(self._on_export))
+        self.export_approach.on_update(g(self._on_approach))
         self.sim_run.on_click(g(self._on_simulate))
         self.replay_play.on_click(g(self._on_play))
         self.replay_slider.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
@@ -443,21 +451,34 @@ class Studio:
         self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-replay")
         self._playing.start()
 
+    def _on_approach(self, event: Any) -> None:
+        value = float(self.export_approach.value)
+        if not 0.0 <= value <= 1000.0:
+            raise StudioError(f"approach distance must be between 0 and 1000 mm, got {value:g}")
+        self.state.approach = value / 1000.0
+        self.view.draw_paths()
+
     def _on_export(self, event: Any) -> None:
         choice = self.export_frame.value
         frame = None if choice == "(path's frame)" else choice
         name = self._selected()
-        files = self.state.export_files(
-            name,
-            self.export_format.value,
+        home = self.export_home.value.strip()
+        options = ExportOptions(
+            fmt=self.export_format.value,
+            path=name,
             frame=frame,
             speed=float(self.export_speed.value) / 1000.0,
             blend=float(self.export_blend.value) / 1000.0,
+            approach=float(self.export_approach.value) / 1000.0,
+            arcs=self.export_arcs.value,
+            home_deg=parse_joints(home) if home else None,
+            payload=float(self.export_payload.value),
             force=bool(self.export_force.value),
             units=self.export_units.value,
             rotation=self.export_rotation.value,
             taught_mm=parse_taught(self.export_taught.value) if self.export_taught.value.strip() else None,
         )
+        files = self.state.export_files(options)
         for filename, text in files:
             event.client.send_file_download(filename, text.encode("utf-8"), save_immediately=True)
         self.export_md.content = (

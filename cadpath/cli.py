@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 the result has failures, 2 bad input (the error on stde
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -78,53 +79,42 @@ def _cmd_reach(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from cadpath.export import calibrate, export, extension, split_krl
-    from cadpath.export.calibration import parse_taught
-    from cadpath.project import write_atomic
-    from cadpath.reach import CollisionChecker, check_reachability
+    from cadpath.export import ExportOptions, export_path
+    from cadpath.export.calibration import parse_joints, parse_taught
+    from cadpath.project import write_files
 
     project = _open(args.project)
-    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
-    if name is None:
-        raise CadpathError("the project has no paths to export")
-    frame_name = args.frame or project.path_doc(name).frame
-    robot = project.robot()
-    _progress(f"checking path {name!r} on the {robot.name.upper()}")
-    report = check_reachability(
-        robot, project.targets(name), cell=CollisionChecker(robot, project.cell().world_meshes())
-    )
-    real = None
-    if args.taught:
-        if frame_name is None:
-            raise CadpathError("--taught needs a work frame: give --frame or a path with a frame")
-        cad = next(f.points for f in project.doc.frames if f.name == frame_name)
-        cal = calibrate(cad, parse_taught(args.taught))
-        _progress(cal.report())
-        if not cal.ok and not args.force:
-            raise CadpathError(cal.report() + "; use --force to export anyway")
-        real = cal.frame
-    job = project.export_job(
-        name,
-        frame=frame_name,
+    options = ExportOptions(
+        fmt=args.format,
+        path=args.path,
+        frame=args.frame,
         speed=args.speed_mm_s / 1000.0,
         blend=args.blend_mm / 1000.0,
-        report=report,
+        approach=args.approach_mm / 1000.0,
+        arcs=args.arcs,
+        home_deg=None if args.home_deg is None else parse_joints(args.home_deg),
+        payload=args.payload_kg,
+        units=args.units,
+        rotation=args.rotation,
+        taught_mm=None if args.taught is None else parse_taught(args.taught),
         force=args.force,
-        real_frame=real,
     )
-    options = {"units": args.units, "rotation": args.rotation} if args.format in ("csv", "json") else {}
-    text = export(job, args.format, **options)
-    out = args.output or f"{job.name}{extension(args.format)}"
+    _progress(f"checking the path with approach and retract on the {project.doc.robot.model.upper()}")
+    result = export_path(project, options)
+    for line in result.messages():
+        _progress(line)
+    out = args.output or result.files[0][0]
+    folder = os.path.dirname(out)
+    stem = os.path.basename(out)
+    names = [result.files[0][0]] if args.output is None else [stem]
     if args.format == "krl":
-        src, dat = split_krl(text)
-        stem = out[:-4] if out.endswith(".src") else out
-        write_atomic(f"{stem}.src", src)
-        write_atomic(f"{stem}.dat", dat)
-        _progress(f"wrote {stem}.src and {stem}.dat")
-    else:
-        write_atomic(out, text)
-        _progress(f"wrote {out}")
-    print(f"path {name!r}: {len(job.poses)} targets in frame {job.frame_name!r} as {args.format}")
+        base = stem[:-4] if stem.endswith(".src") else stem
+        names = [f"{base}.src", f"{base}.dat"]
+    paths = [os.path.join(folder, n) for n in names]
+    write_files(list(zip(paths, [text for _, text in result.files], strict=True)), force=args.force)
+    _progress("wrote " + " and ".join(paths))
+    job = result.job
+    print(f"path {result.path!r}: {len(job.poses)} targets in frame {job.frame_name!r} as {args.format}")
     if job.unreachable:
         print(f"forced: targets {', '.join(map(str, job.unreachable[:30]))} failed the reachability check")
     return 0
@@ -215,8 +205,17 @@ def build_parser(return_subparsers: bool = False) -> Any:
     exp.add_argument("--units", choices=["m", "mm"], default="mm", help="table units (csv, json)")
     exp.add_argument("--rotation", choices=["quaternion", "euler_zyx", "euler_xyz", "rotvec"], default="quaternion")
     exp.add_argument(
-        "--taught", help="the frame's three points as taught on the robot, 'x,y,z;x,y,z;x,y,z' [mm, base frame]"
+        "--taught",
+        help="the frame's three points as taught on the robot, 'x,y,z;x,y,z;x,y,z' [mm, the controller's base frame]",
     )
+    exp.add_argument(
+        "--approach-mm", type=float, default=20.0, help="approach / retract along the tool axis [mm] (default 20)"
+    )
+    exp.add_argument(
+        "--arcs", choices=["circular", "linear"], default="circular", help="arc segments as circular moves (default)"
+    )
+    exp.add_argument("--home-deg", help="home joint position 'j1,...,j6' [deg] of the robot run on, first and last")
+    exp.add_argument("--payload-kg", type=float, default=1.0, help="tool mass [kg] (default 1)")
     exp.add_argument("--force", action="store_true", help="export even with unreachable targets (listed in the file)")
     exp.set_defaults(func=_cmd_export)
 
@@ -245,9 +244,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run(build_parser(), argv)
 
 
+#: Options whose values may start with "-" (negative coordinates), glued as --opt=value.
+_SIGNED_VALUES = ("--taught", "--home-deg")
+
+
+def _glue_values(argv: list[str]) -> list[str]:
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        if argv[i] in _SIGNED_VALUES and i + 1 < len(argv):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` with ``parser`` and run the chosen command; returns the exit code."""
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_glue_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         code: int = args.func(args)
     except CadpathError as err:

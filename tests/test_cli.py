@@ -100,11 +100,12 @@ def test_export_every_format(tmp_path, capsys, fmt, files):
 
 
 def test_export_with_taught_points(tmp_path, capsys):
-    cad = np.array(json.loads(DEMO.read_text())["frames"][0]["points"]) * 1000.0
+    # the demo robot's base_link is the world; the pendant's Base frame is it turned 180 degrees about z
+    cad = np.array(json.loads(DEMO.read_text())["frames"][0]["points"]) * 1000.0 * [-1.0, -1.0, 1.0]
     taught = ";".join(",".join(f"{v + 5.0:.3f}" for v in p) for p in cad)  # the part sits 5 mm off in x, y, z
     out = tmp_path / "t.script"
     assert main(["export", str(DEMO), "--format", "urscript", "-o", str(out), "--taught", taught]) == 0
-    assert "frame = p[0.305000000, -0.115000000, 0.060000000" in out.read_text()
+    assert "wobj1 = p[-0.295000000, 0.125000000, 0.060000000, 0.000000000, 0.000000000, 3.141592654]" in out.read_text()
     cad[1, 0] += 12.0  # a typo in B
     bad = ";".join(",".join(f"{v:.3f}" for v in p) for p in cad)
     assert main(["export", str(DEMO), "--format", "urscript", "-o", str(out), "--taught", bad]) == 2

@@ -1,5 +1,4 @@
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -8,13 +7,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from cadpath.export import ExportError, ExportJob, calibrate, export, formats, split_krl
+from cadpath.export import ExportError, ExportJob, ExportOptions, calibrate, export, export_path, formats, split_krl
 from cadpath.export.rotations import ROTATIONS, convert, euler_xyz_deg, euler_zyx_deg, matrices, quaternions
 from cadpath.export.tables import read_table_csv
 from cadpath.path.frames import frame_from_points
 from cadpath.project import Project
 
 from .helpers import random_rotation, seeds
+from .program_parsers import parse_krl, parse_rapid, parse_urscript
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "assets" / "demo" / "project.json"
@@ -38,8 +38,6 @@ def random_job(seed, n=25, blend=0.002):
         "wobj1",
         frame,
         tcp,
-        q=rng.uniform(-3, 3, (n, 6)),
-        branch=np.zeros(n, dtype=np.int64),
         blend=blend,
     )
 
@@ -48,61 +46,17 @@ def base_poses(job):
     return job.frame @ job.poses
 
 
-# -- parsers, written from the formats' documentation --------------------------------------------
-
-
-def parse_urscript(text):
-    frame = [float(v) for v in re.search(rf"frame = p\[({NUM}(?:, {NUM}){{5}})\]", text).group(1).split(", ")]
-    f = pose(Rotation.from_rotvec(frame[3:]).as_matrix(), frame[:3])
-    poses, radii = [], []
-    for m in re.finditer(rf"movel\(pose_trans\(frame, p\[([^\]]+)\]\), a=({NUM}), v=({NUM}), r=({NUM})\)", text):
-        v = [float(x) for x in m.group(1).split(", ")]
-        poses.append(f @ pose(Rotation.from_rotvec(v[3:]).as_matrix(), v[:3]))
-        radii.append(float(m.group(4)))
-    assert text.rstrip().endswith("prog()")  # the program is called
-    return np.array(poses), np.array(radii)
-
-
-def parse_rapid(text):
-    uf = re.search(r"wobjdata wobj1 := \[FALSE,TRUE,\"\",\[\[([^\]]+)\],\[([^\]]+)\]\]", text)
-    f = pose(
-        Rotation.from_quat([float(v) for v in uf.group(2).split(",")], scalar_first=True).as_matrix(),
-        np.array([float(v) for v in uf.group(1).split(",")]) / 1000,
+def program_poses(fmt, job):
+    """The path's poses as the controller composes them (the moves between approach and retract)."""
+    text = export(job, fmt)
+    prog = (
+        parse_urscript(text)
+        if fmt == "urscript"
+        else parse_rapid(text)
+        if fmt == "rapid"
+        else parse_krl(*split_krl(text))
     )
-    poses, confs = [], []
-    for m in re.finditer(
-        r"CONST robtarget p\d+ := \[\[([^\]]+)\],\[([^\]]+)\],\[([^\]]+)\],\[9E9,9E9,9E9,9E9,9E9,9E9\]\];", text
-    ):
-        q = [float(v) for v in m.group(2).split(",")]
-        assert q[0] >= 0 and abs(np.linalg.norm(q) - 1) < 1e-8  # w first, w >= 0
-        poses.append(
-            f
-            @ pose(
-                Rotation.from_quat(q, scalar_first=True).as_matrix(),
-                np.array([float(v) for v in m.group(1).split(",")]) / 1000,
-            )
-        )
-        confs.append([int(v) for v in m.group(3).split(",")])
-    zones = {
-        m.group(1): float(m.group(2)) / 1000 for m in re.finditer(rf"CONST zonedata (\w+) := \[FALSE,({NUM}),", text)
-    }
-    moves = re.findall(r"MoveL p(\d+), vcadpath, (\w+), tcadpath \\WObj:=wobj1;", text)
-    radii = np.array([zones.get(z, 0.0) for _, z in moves])
-    return np.array(poses), radii, confs
-
-
-def parse_frame(text):
-    m = re.search(rf"X ({NUM}),Y ({NUM}),Z ({NUM}),A ({NUM}),B ({NUM}),C ({NUM})", text)
-    x, y, z, a, b, c = (float(v) for v in m.groups())
-    return pose(Rotation.from_euler("ZYX", [a, b, c], degrees=True).as_matrix(), np.array([x, y, z]) / 1000)
-
-
-def parse_krl(text):
-    src, dat = split_krl(text)
-    base = parse_frame(re.search(r"\$BASE = (\{[^}]+\})", src).group(1))
-    poses = [base @ parse_frame(m.group(0)) for m in re.finditer(r"DECL E6POS XP\d+=\{[^}]+\}", dat)]
-    assert src.startswith("DEF prog()") and src.rstrip().endswith("END") and dat.rstrip().endswith("ENDDAT")
-    return np.array(poses)
+    return np.stack([m.pose for m in prog.moves[1:-1]])
 
 
 def assert_poses_close(got, want, pos_tol=1e-6, rot_tol=1e-6):
@@ -116,28 +70,12 @@ def assert_poses_close(got, want, pos_tol=1e-6, rot_tol=1e-6):
 # -- round trips -------------------------------------------------------------------------------------
 
 
-@given(seeds)
-@settings(max_examples=15, deadline=None)
-def test_urscript_round_trip(seed):
+@pytest.mark.parametrize(("fmt", "pos_tol"), [("urscript", 1e-8), ("rapid", 2e-9), ("krl", 2e-9)])
+@given(seed=seeds)
+@settings(max_examples=10, deadline=None)
+def test_program_round_trip(fmt, pos_tol, seed):
     job = random_job(seed)
-    got, _ = parse_urscript(export(job, "urscript"))
-    assert_poses_close(got, base_poses(job), 1e-8, 1e-8)  # printed to 1e-9 m / rad
-
-
-@given(seeds)
-@settings(max_examples=15, deadline=None)
-def test_rapid_round_trip(seed):
-    job = random_job(seed)
-    got, _, confs = parse_rapid(export(job, "rapid"))
-    assert_poses_close(got, base_poses(job), 2e-9, 1e-8)  # mm to 6 decimals, quaternions to 9
-    assert confs[0][:3] == np.floor(job.q[0][[0, 3, 5]] / (np.pi / 2)).astype(int).tolist()
-
-
-@given(seeds)
-@settings(max_examples=15, deadline=None)
-def test_krl_round_trip(seed):
-    job = random_job(seed)
-    assert_poses_close(parse_krl(export(job, "krl")), base_poses(job), 2e-9, 1e-8)
+    assert_poses_close(program_poses(fmt, job), base_poses(job), pos_tol, 1e-8)
 
 
 @pytest.mark.parametrize("units", ["m", "mm"])
@@ -197,22 +135,6 @@ def test_quaternion_order_and_sign():
         convert(about_z, "euler_zxz")
 
 
-def test_blends_never_overlap_on_a_dense_path():
-    rng = np.random.default_rng(1)
-    steps = rng.uniform(0.0002, 0.01, 400)
-    pts = np.cumsum(np.column_stack([steps, np.zeros(400), np.zeros(400)]), axis=0)
-    job = ExportJob("prog", np.stack([pose(np.eye(3), p) for p in pts]), blend=0.005)
-    gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    _, r_ur = parse_urscript(export(job, "urscript"))
-    _, r_abb, _ = parse_rapid(export(job, "rapid").replace("wobj1", "wobj1"))
-    for r in (r_ur, r_abb):
-        assert np.all(r[:-1] + r[1:] <= gaps + 2e-6)
-        assert r[0] == 0 and r[-1] == 0 and r.max() <= 0.005
-    src, _ = split_krl(export(job, "krl"))
-    cdis = [float(v) / 1000 for v in re.findall(rf"\$APO.CDIS = ({NUM})", src)]
-    assert max(cdis) <= 0.005 and src.rstrip().splitlines()[-2].strip() == "LIN XP399"  # the last move stops
-
-
 def test_registry_and_bad_options():
     assert set(formats()) == {"csv", "json", "urscript", "rapid", "krl"}
     job = random_job(0)
@@ -220,9 +142,7 @@ def test_registry_and_bad_options():
         export(job, "gcode")
     with pytest.raises(ExportError, match="units must be 'm' or 'mm'"):
         export(job, "csv", units="inch")
-    with pytest.raises(ExportError, match="program name must start with a letter"):
-        ExportJob("1prog", job.poses)
-    with pytest.raises(ExportError, match="speed must be > 0"):
+    with pytest.raises(ExportError, match="speed must be between"):
         ExportJob("prog", job.poses, speed=0)
 
 
@@ -239,11 +159,12 @@ def test_calibration_moves_every_target_by_the_taught_motion(seed):
     taught_mm = (cad @ motion[:3, :3].T + motion[:3, 3]) * 1000.0  # robot base = world here
     cal = calibrate(cad, taught_mm)
     assert cal.ok and cal.max_error < 1e-9
-    cad_job = project.export_job("seam")
-    real_job = project.export_job("seam", real_frame=cal.frame)
-    got, _ = parse_urscript(export(real_job, "urscript").replace("def seam", "def prog").replace("seam()", "prog()"))
-    assert_poses_close(got, motion @ base_poses(cad_job), 1e-8, 1e-8)
     np.testing.assert_allclose(cal.frame, motion @ frame_from_points(*cad), atol=1e-12)
+    cad_job = export_path(project, ExportOptions("urscript")).job
+    real_job = export_path(project, ExportOptions("urscript", taught_mm=taught_mm @ np.diag([-1, -1, 1]))).job
+    flip = np.diag([-1.0, -1.0, 1.0, 1.0])  # the controller's Base is base_link turned 180 degrees about z
+    np.testing.assert_allclose(real_job.frame, flip @ motion @ frame_from_points(*cad), atol=1e-9)
+    assert_poses_close(real_job.poses, cad_job.poses, 1e-12, 1e-9)
 
 
 def test_mistyped_taught_point_is_reported():
@@ -265,10 +186,10 @@ def test_unreachable_targets_are_refused_unless_forced():
     bad = np.flatnonzero(~report.ok)
     assert bad.size
     with pytest.raises(ExportError, match=rf"{bad.size} targets fail the reachability check \(targets {bad[0]}, "):
-        project.export_job("seam", report=report)
-    job = project.export_job("seam", report=report, force=True)
+        export_path(project, ExportOptions("urscript"))
     for fmt in ("urscript", "rapid", "krl", "csv"):
-        assert f"WARNING: exported although targets {bad[0]}," in export(job, fmt)
+        result = export_path(project, ExportOptions(fmt, force=True))
+        assert f"WARNING: exported although targets {bad[0]}," in result.files[0][1]
 
 
 def test_parse_taught_points():

@@ -18,6 +18,8 @@ import pytest
 from app.state import StudioState
 from app.studio import Studio
 
+from .program_parsers import parse_urscript
+
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "test-artifacts"
 CHROMIUM = "/usr/bin/chromium"
@@ -213,9 +215,14 @@ def test_export_panel_downloads_a_program(page, studio, tmp_path):
     text = target.read_text()
     name = studio.state.selected_path
     assert target.name == f"{name}.script"
-    assert text.startswith(f"def {name}():") and text.count("movel(pose_trans(frame, p[") == len(
-        studio.state.derived(name).targets
-    )
+    prog = parse_urscript(text)
+    targets = studio.state.derived(name).targets
+    kinds = [m.kind for m in prog.moves]
+    assert prog.name == name and kinds[0] == "joint" and kinds.count("circular") == 2
+    # the retract starts at the last target, backed off 20 mm along the tool axis (approach field)
+    flip = np.diag([-1.0, -1.0, 1.0, 1.0])  # the demo base_link is the world; the pendant's Base is turned
+    last = flip @ targets.poses[-1]
+    np.testing.assert_allclose(prog.moves[-1].pose[:3, 3], last[:3, 3] - 0.02 * last[:3, 2], atol=1e-8)
 
 
 def test_simulation_panel_runs_and_replays(page, studio):

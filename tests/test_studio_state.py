@@ -176,13 +176,15 @@ def test_load_json_refuses_bad_documents(state):
 
 
 def test_export_files_refuse_unreachable_unless_forced(state):
-    files = state.export_files("seam", "krl")
+    from cadpath.export import ExportOptions
+
+    files = state.export_files(ExportOptions("krl", path="seam"))
     assert [f for f, _ in files] == ["seam.src", "seam.dat"]
-    assert "LIN XP0" in files[0][1] and "DECL E6POS XP0=" in files[1][1]
+    assert "PTP XPapp" in files[0][1] and "LIN XP0" in files[0][1] and "DECL E6POS XP0=" in files[1][1]
     state.set_robot(base=np.array([[1, 0, 0, -0.45], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
     with pytest.raises(Exception, match="fail the reachability check"):
-        state.export_files("seam", "rapid")
-    ((name, text),) = state.export_files("seam", "rapid", force=True)
+        state.export_files(ExportOptions("rapid", path="seam"))
+    ((name, text),) = state.export_files(ExportOptions("rapid", path="seam", force=True))
     assert name == "seam.mod" and "WARNING: exported although targets" in text
 
 
@@ -210,13 +212,16 @@ def test_pinned_configuration_and_calibrated_export(state):
 
     assert all(branch_signs(b)[2] == -1 for b in report.branch if b >= 0)
     state.set_config()
-    cad = np.array(state.doc.frames[0].points) * 1000.0
-    ((_, text),) = state.export_files("seam", "urscript", taught_mm=cad + [2.0, 0.0, 0.0])
-    assert "frame = p[0.302000000, -0.120000000, 0.055000000" in text
+    from cadpath.errors import CadpathError
+    from cadpath.export import ExportOptions
+
+    cad = np.array(state.doc.frames[0].points) * 1000.0 * [-1.0, -1.0, 1.0]  # in the pendant's Base frame
+    ((_, text),) = state.export_files(ExportOptions("urscript", path="seam", taught_mm=cad + [2.0, 0.0, 0.0]))
+    assert "wobj1 = p[-0.298000000, 0.120000000, 0.055000000" in text
     assert "matches the CAD one" in state.calibration_report
     bad = cad.copy()
     bad[2, 1] += 15.0
-    with pytest.raises(StudioError, match="check for a mistyped or mistaught point"):
-        state.export_files("seam", "urscript", taught_mm=bad)
+    with pytest.raises(CadpathError, match="check for a mistyped or mistaught point"):
+        state.export_files(ExportOptions("urscript", path="seam", taught_mm=bad))
     with pytest.raises(StudioError, match=r"\+1, -1 or 0"):
         state.set_config(elbow=2)

@@ -95,6 +95,10 @@ class StudioState:
 
     def __post_init__(self) -> None:
         self.calibration_report = ""
+        self.approach = 0.02
+        """Approach / retract distance along the tool axis [m], drawn and used by the export."""
+        self.last_export: Any = None
+        """The last :class:`cadpath.export.ExportResult` (its executed poses are drawn)."""
         self.config: dict[str, int] = {}
         """Pinned IK configuration for the reachability check, e.g. {"elbow": 1}."""
         self.simulation: tuple[str, dict[str, Any]] | None = None
@@ -511,53 +515,28 @@ class StudioState:
         self.config = {k: v for k, v in (("shoulder", shoulder), ("wrist", wrist), ("elbow", elbow)) if v}
         self._notify()
 
-    def export_files(
-        self,
-        name: str,
-        fmt: str,
-        *,
-        frame: str | None = None,
-        speed: float = 0.05,
-        blend: float = 0.002,
-        force: bool = False,
-        units: str = "mm",
-        rotation: str = "quaternion",
-        taught_mm: Any = None,
-    ) -> list[tuple[str, str]]:
-        """The files of a path exported in a format: ``[(file name, text)]`` (two for KRL).
+    def export_files(self, options: Any) -> list[tuple[str, str]]:
+        """The files of a path exported as :class:`cadpath.export.ExportOptions` ask (two for KRL).
 
-        Refuses a path with unreachable targets unless ``force`` (the files then list them). With
-        ``taught_mm`` (the work frame's three points as taught on the robot, mm, base frame) the
-        program uses the calibrated real frame, and a taught triangle that does not match the CAD
-        one is refused unless ``force``.
+        The same use case as ``cadpath export``: approach, path and retract are checked as the
+        program moves them (in the calibrated frame when taught points are given) with the
+        studio's pinned configuration and collision checker.
         """
-        from cadpath.export import calibrate, export, extension, split_krl
+        from cadpath.export import export_path
+        from cadpath.reach import check_reachability
 
-        if self.derived(name) is None:
+        name = options.path
+        if name is None or self.derived(name) is None:
             raise StudioError(f"path {name!r} has no targets to export")
-        report = self.reach(name)
-        real = None
-        self.calibration_report = ""
-        if taught_mm is not None:
-            frame_name = frame if frame not in (None, "world") else self._path(self.doc, name).frame
-            cad = next((f.points for f in self.doc.frames if f.name == frame_name), None)
-            if cad is None:
-                raise StudioError("calibration needs a work frame: choose one, or give the path a frame")
-            cal = calibrate(cad, taught_mm)
-            self.calibration_report = cal.report()
-            if not cal.ok and not force:
-                raise StudioError(cal.report())
-            real = cal.frame
-            frame = frame_name
-        job = self.project.export_job(
-            name, frame=frame, speed=speed, blend=blend, report=report, force=force, real_frame=real
-        )
-        options = {"units": units, "rotation": rotation} if fmt in ("csv", "json") else {}
-        text = export(job, fmt, **options)
-        if fmt == "krl":
-            src, dat = split_krl(text)
-            return [(f"{job.name}.src", src), (f"{job.name}.dat", dat)]
-        return [(f"{job.name}{extension(fmt)}", text)]
+        robot, checker = self.robot()
+
+        def check(poses: Any, with_cell: bool) -> Any:
+            return check_reachability(robot, poses, cell=checker if with_cell else None, config=self.config or None)
+
+        result = export_path(self.project, options, check=check)
+        self.calibration_report = "" if result.calibration is None else result.calibration.report()
+        self.last_export = result
+        return list(result.files)
 
     # -- files -------------------------------------------------------------------------------
 

@@ -16,6 +16,7 @@ from cadpath.export.krl import krl, split_krl
 from cadpath.export.rapid import rapid
 from cadpath.export.tables import table_csv, table_json, targets_csv
 from cadpath.export.urscript import urscript
+from cadpath.export.usecase import ExportOptions, ExportResult, export_path
 
 _FORMATS: dict[str, tuple[Callable[..., str], str, str]] = {
     "csv": (table_csv, ".csv", "target table, CSV (units m/mm; quaternion, Euler or rotation vector)"),
@@ -47,8 +48,11 @@ __all__ = [
     "Calibration",
     "ExportError",
     "ExportJob",
+    "ExportOptions",
+    "ExportResult",
     "calibrate",
     "export",
+    "export_path",
     "extension",
     "formats",
     "remap",

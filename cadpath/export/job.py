@@ -1,4 +1,4 @@
-"""What an exporter needs: targets in a work frame, the frame in the robot base, tool, motion."""
+"""What an exporter needs: targets in a work frame, the frame in the controller's base, tool, motion."""
 
 from __future__ import annotations
 
@@ -9,12 +9,13 @@ from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
+from cadpath.export.motion import ArcSpan, Move, program_moves
 
+#: Default TCP speed limit [m/s]: the UR3/UR5/UR10 data sheets give a typical tool speed of 1 m/s.
+MAX_TCP_SPEED = 1.0
 
-def program_name(name: str) -> str:
-    """A valid program / module name from a path name: other characters become ``_``."""
-    safe = "".join(c if c.isalnum() else "_" for c in name) or "path"
-    return safe if safe[:1].isalpha() else f"p_{safe}"
+#: Smallest speed every format prints without rounding it to 0 [m/s] (1 micrometre per second).
+MIN_TCP_SPEED = 1e-6
 
 
 class ExportError(CadpathError, ValueError):
@@ -25,67 +26,86 @@ class ExportError(CadpathError, ValueError):
 class ExportJob:
     """A path ready to be written as a program or a target table.
 
-    Poses are ``T_frame_tool`` (targets in the work frame, eqs 2-3) and ``T_base_frame`` (the work
-    frame in the robot's base frame, as the controller knows it after calibration).
+    Poses are ``T_frame_tool`` (targets in the work frame, eqs 2-3) and ``T_controller_frame`` (the
+    work frame in the controller's Base frame, see :mod:`cadpath.robot.controller`, as the
+    controller knows it after calibration).
     """
 
     name: str
-    """Program / module name (letters, digits, underscores)."""
+    """The path's name (any text); each language makes a valid identifier of it."""
     poses: FloatArray
     """``T_frame_tool`` of every target, shape (N, 4, 4) [m]."""
     frame_name: str = "wobj1"
+    """The work frame's name (any text)."""
     frame: FloatArray = field(default_factory=lambda: np.eye(4))
-    """``T_base_frame``, shape (4, 4) [m]."""
+    """``T_controller_frame``, shape (4, 4) [m]."""
     tcp: FloatArray = field(default_factory=lambda: np.eye(4))
     """``T_flange_tool``, shape (4, 4) [m]."""
-    q: FloatArray | None = None
-    """Chosen joint solution of every target, shape (N, 6) [rad], for configuration data."""
-    branch: NDArray[np.int64] | None = None
-    """Chosen IK branch (0-7) of every target, shape (N,)."""
+    q_approach: FloatArray | None = None
+    """The checked joint solution at the first move's end (approach point), shape (6,) [rad]."""
+    home: FloatArray | None = None
+    """Optional home joint position of the robot the program runs on, shape (6,) [rad]."""
+    approach: float = 0.02
+    """Approach and retract distance along the tool z axis [m]; 0 for none."""
+    arcs: tuple[ArcSpan, ...] = ()
+    """Arc segments to write as circular moves (empty: every target a linear move)."""
     speed: float = 0.05
     """TCP speed [m/s]."""
     acceleration: float = 0.5
-    """TCP acceleration [m/s^2] (URScript)."""
+    """TCP acceleration [m/s^2]."""
+    joint_speed: float = 0.5
+    """Speed of the joint moves [rad/s] (URScript), or its share of the maximum (RAPID/KRL, see there)."""
     blend: float = 0.002
-    """Wanted blend / zone / approximation radius [m]; limited per target so neighbours never overlap."""
+    """Wanted blend / zone / approximation radius [m]; limited per move so neighbours never overlap."""
+    max_speed: float = MAX_TCP_SPEED
+    """The robot's TCP speed limit [m/s]; a faster ``speed`` is refused."""
+    payload: float = 1.0
+    """Tool mass [kg] (URScript ``set_payload``, RAPID ``tooldata``, KRL ``$LOAD``)."""
+    payload_cog: FloatArray | None = None
+    """Tool centre of gravity in the flange frame, shape (3,) [m]; default half-way to the TCP."""
     s: FloatArray | None = None
     """Arc length of every target [m], shape (N,), for tables."""
     segment: NDArray[np.int64] | None = None
     """Segment index of every target, shape (N,), for tables."""
     unreachable: tuple[int, ...] = ()
     """Targets exported although the reachability check failed them (written as a warning)."""
+    notes: tuple[str, ...] = ()
+    """Extra header lines (e.g. the calibration report)."""
 
     def __post_init__(self) -> None:
-        if not self.name.replace("_", "a").isalnum() or not self.name[:1].isalpha():
-            raise ExportError(f"program name must start with a letter and use letters, digits and _, got {self.name!r}")
-        if self.speed <= 0 or not np.isfinite(self.speed):
-            raise ExportError(f"speed must be > 0 m/s, got {self.speed!r}")
-        if self.acceleration <= 0 or not np.isfinite(self.acceleration):
-            raise ExportError(f"acceleration must be > 0 m/s^2, got {self.acceleration!r}")
+        if not (MIN_TCP_SPEED <= self.speed <= self.max_speed):
+            raise ExportError(
+                f"speed must be between {MIN_TCP_SPEED * 1e3:g} and {self.max_speed * 1e3:g} mm/s "
+                f"(the robot's TCP speed limit), got {self.speed * 1e3!r} mm/s"
+            )
+        if not (0 < self.acceleration <= 100) or not np.isfinite(self.acceleration):
+            raise ExportError(f"acceleration must be in (0, 100] m/s^2, got {self.acceleration!r}")
+        if not (0 < self.joint_speed <= np.pi) or not np.isfinite(self.joint_speed):
+            raise ExportError(f"joint speed must be in (0, pi] rad/s, got {self.joint_speed!r}")
         if self.blend < 0 or not np.isfinite(self.blend):
             raise ExportError(f"blend radius must be >= 0 m, got {self.blend!r}")
+        if self.approach < 0 or not np.isfinite(self.approach) or self.approach > 1.0:
+            raise ExportError(f"approach distance must be between 0 and 1000 mm, got {self.approach * 1e3!r} mm")
+        if not (0 <= self.payload <= 100) or not np.isfinite(self.payload):
+            raise ExportError(f"payload must be between 0 and 100 kg, got {self.payload!r}")
         if len(self.poses) == 0:
             raise ExportError("there are no targets to export")
+        for label, q in (("q_approach", self.q_approach), ("home", self.home)):
+            if q is not None and (np.shape(q) != (6,) or not np.all(np.isfinite(q))):
+                raise ExportError(f"{label} must be 6 finite joint angles [rad], got {q!r}")
 
     @property
     def positions(self) -> FloatArray:
         return self.poses[:, :3, 3]
 
-    def blend_radii(self) -> FloatArray:
-        """Blend radius per target [m]: at most half the distance to each neighbour, 0 at the ends.
+    @property
+    def cog(self) -> FloatArray:
+        """Tool centre of gravity in the flange frame [m], shape (3,)."""
+        return self.tcp[:3, 3] / 2 if self.payload_cog is None else np.asarray(self.payload_cog, dtype=np.float64)
 
-        Two neighbouring blends then never overlap: r_i + r_{i+1} <= |p_{i+1} - p_i|.
-        """
-        p = self.positions
-        n = len(p)
-        r = np.full(n, self.blend)
-        if n < 2:
-            return np.zeros(n)
-        gaps = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        r[:-1] = np.minimum(r[:-1], gaps / 2)
-        r[1:] = np.minimum(r[1:], gaps / 2)
-        r[0] = r[-1] = 0.0
-        return r
+    def moves(self) -> list[Move]:
+        """The program's motions (see :mod:`cadpath.export.motion`)."""
+        return program_moves(self.poses, self.approach, self.arcs)
 
     def warning_lines(self) -> list[str]:
         if not self.unreachable:

@@ -1,59 +1,102 @@
-"""KUKA KRL programs: a ``.src`` with the BASE and TOOL frames and LIN moves, a ``.dat`` of E6POS."""
+"""KUKA KRL programs: a ``.src`` with the BASE and TOOL frames, PTP, LIN and CIRC moves, a ``.dat`` of E6POS."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from cadpath.export.job import ExportJob
+from cadpath.export.motion import blend_radii
+from cadpath.export.names import Namer
+from cadpath.export.rapid import point_prefix
 from cadpath.export.rotations import euler_zyx_deg
 
 SEPARATOR = ";=== cadpath: end of .src, start of .dat ===\n"
+_MM = 1000.0
+_DIGITS = 6  # positions [mm]
+_APO_QUANTUM = 1e-3  # approximation distances [mm], printed with 3 decimals
 
 
 def _frame(pose: np.ndarray) -> str:
     a, b, c = euler_zyx_deg(pose[None, :3, :3])[0]
-    x, y, z = pose[:3, 3] * 1000.0
+    x, y, z = pose[:3, 3] * _MM
     return f"{{X {x:.6f},Y {y:.6f},Z {z:.6f},A {a:.9f},B {b:.9f},C {c:.9f}}}"
 
 
-def krl_src(job: ExportJob) -> str:
-    """The ``.src``: ``$BASE`` from the work frame, ``$TOOL`` from the TCP, ``$VEL.CP``, LIN C_DIS moves.
+def _e6pos(pose: np.ndarray) -> str:
+    return _frame(pose)[:-1] + ",E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}"
 
-    ``$APO.CDIS`` (mm) is set before each move whose approximation distance changes; it is at most
-    half the distance to the neighbouring targets, and the last move stops exactly.
+
+def _names(job: ExportJob) -> tuple[Namer, str, str]:
+    names = Namer("krl")
+    prog = names.name(job.name, "path")
+    return names, prog, point_prefix(names, ("XP", "XPT", "XCP"))
+
+
+def krl_src(job: ExportJob) -> str:
+    """The ``.src``: ``$BASE`` (the work frame relative to the robot's base frame), ``$TOOL``, a
+    ``PTP`` to the approach point, ``LIN`` and ``CIRC`` moves with ``C_DIS``.
+
+    The PTP target has no Status and Turn: the reachability check ran on a UR model, whose joint
+    configuration means nothing to a KUKA arm, so the controller keeps the configuration it has.
+    ``$APO.CDIS`` (mm) is set before each move whose approximation distance changes; it is rounded
+    down at the printed precision and at most half the distance to each neighbouring move's end,
+    and the approach point, the first and last target and the retract point are reached exactly.
     """
-    radii = np.round(job.blend_radii() * 1000.0, 3)
-    lines = [f"DEF {job.name}()"]
-    lines.append(f"  ; cadpath: {len(job.poses)} targets in BASE {job.frame_name}; mm, A B C = Z-Y-X Euler degrees")
+    names, prog, pp = _names(job)
+    moves = job.moves()
+    ends = np.round(np.stack([m.pose[:3, 3] for m in moves]) * _MM, _DIGITS)
+    radii = blend_radii(ends, [m.exact for m in moves], job.blend * _MM, _APO_QUANTUM)
+    lines = [f"DEF {prog}()"]
+    lines.append(f"  ; cadpath: path {job.name!a}, {len(job.poses)} targets in work frame {job.frame_name!a}")
+    lines.append(f"  ; {len(moves)} moves; mm, A B C = Z-Y-X Euler degrees; $BASE relative to the robot's base frame")
+    lines.append("  ; PTP without Status and Turn: the reachability check ran on a UR model, not on this arm")
+    lines += [f"  ; {n}" for n in names.header()]
+    lines += [f"  ; {n}" for n in job.notes]
     lines += [f"  ; {w}" for w in job.warning_lines()]
     lines.append("  BAS(#INITMOV, 0)")
     lines.append(f"  $BASE = {_frame(job.frame)}")
     lines.append(f"  $TOOL = {_frame(job.tcp)}")
-    lines.append(f"  $VEL.CP = {job.speed:.4f}")
-    lines.append(f"  $ACC.CP = {job.acceleration:.4f}")
+    cx, cy, cz = job.cog * _MM
+    lines.append(f"  $LOAD.M = {job.payload:.3f}")
+    lines.append(f"  $LOAD.CM = {{X {cx:.3f},Y {cy:.3f},Z {cz:.3f},A 0,B 0,C 0}}")
+    lines.append(f"  $VEL.CP = {job.speed:.6f}")
+    lines.append(f"  $ACC.CP = {job.acceleration:.6f}")
+    lines.append("  $ORI_TYPE = #VAR")
+    lines.append("  $CIRC_TYPE = #BASE")
+    ptp_pct = max(1, min(100, round(100 * job.joint_speed / np.pi)))
+    lines.append(f"  BAS(#VEL_PTP, {ptp_pct})")
+    if job.home is not None:
+        lines.append(f"  PTP {pp}HOME")
     current = None
-    for i, r in enumerate(radii):
-        if r > 0:
-            if r != current:
-                lines.append(f"  $APO.CDIS = {r:.3f}")
-                current = r
-            lines.append(f"  LIN XP{i} C_DIS")
+    for i, m in enumerate(moves):
+        r = radii[i]
+        if r > 0 and r != current:
+            lines.append(f"  $APO.CDIS = {r:.3f}")
+            current = r
+        cdis = " C_DIS" if r > 0 else ""
+        if m.kind == "joint":
+            lines.append(f"  PTP {pp}{m.tag} ; {m.label}")
+        elif m.kind == "circular":
+            lines.append(f"  CIRC {pp}{m.tag}V, {pp}{m.tag}{cdis} ; {m.label}")
         else:
-            lines.append(f"  LIN XP{i}")
+            lines.append(f"  LIN {pp}{m.tag}{cdis} ; {m.label}")
+    if job.home is not None:
+        lines.append(f"  PTP {pp}HOME")
     lines.append("END")
     return "\n".join(lines) + "\n"
 
 
 def krl_dat(job: ExportJob) -> str:
-    """The ``.dat``: one ``DECL E6POS`` per target (mm, degrees), external axes 0."""
-    abc = euler_zyx_deg(job.poses[:, :3, :3])
-    lines = [f"DEFDAT {job.name}"]
-    for i, pose in enumerate(job.poses):
-        x, y, z = pose[:3, 3] * 1000.0
-        a, b, c = abc[i]
-        lines.append(
-            f"  DECL E6POS XP{i}={{X {x:.6f},Y {y:.6f},Z {z:.6f},A {a:.9f},B {b:.9f},C {c:.9f},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}"
-        )
+    """The ``.dat``: one ``DECL E6POS`` per move end and via point (mm, degrees), external axes 0."""
+    _, prog, pp = _names(job)
+    lines = [f"DEFDAT {prog}"]
+    if job.home is not None:
+        axes = ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(job.home)))
+        lines.append(f"  DECL E6AXIS {pp}HOME={{{axes},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}")
+    for m in job.moves():
+        if m.via is not None:
+            lines.append(f"  DECL E6POS {pp}{m.tag}V={_e6pos(m.via)}")
+        lines.append(f"  DECL E6POS {pp}{m.tag}={_e6pos(m.pose)}")
     lines.append("ENDDAT")
     return "\n".join(lines) + "\n"
 

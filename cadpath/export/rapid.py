@@ -1,69 +1,111 @@
-"""ABB RAPID modules: wobjdata from the work frame, tooldata from the TCP, robtargets, MoveL."""
+"""ABB RAPID modules: wobjdata from the work frame, tooldata from the TCP, robtargets, MoveJ, MoveL, MoveC."""
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 
 from cadpath.export.job import ExportJob
+from cadpath.export.motion import blend_radii
+from cadpath.export.names import Namer
 from cadpath.export.rotations import quaternions
 
 EXTAX = "[9E9,9E9,9E9,9E9,9E9,9E9]"
+_MM = 1000.0
+_DIGITS = 6  # positions [mm]
+_ZONE_QUANTUM = 1e-3  # zone sizes [mm], printed with 3 decimals
 
 
-def _vec(values: np.ndarray, digits: int = 6) -> str:
+def _vec(values: np.ndarray, digits: int = _DIGITS) -> str:
     return "[" + ",".join(f"{v:.{digits}f}" for v in values) + "]"
 
 
-def confdata(q: np.ndarray | None, branch: int | None) -> str:
-    """``[cf1, cf4, cf6, cfx]``: quadrants of joints 1, 4 and 6 and the IK branch (0-7).
+def point_prefix(names: Namer, options: tuple[str, ...] = ("p", "pt", "cp", "xp")) -> str:
+    """A prefix whose ``prefix<digits>`` names collide with no name handed out or reserved."""
+    for prefix in options:
+        pattern = re.compile(rf"{prefix}(\d+v?|c\d+_\d+v?|app|ret|home)", re.IGNORECASE)
+        if not any(pattern.fullmatch(t) for t in names.taken) and names.free(f"{prefix}0"):
+            return prefix
+    raise AssertionError("no free point prefix")  # the names handed out before are few
 
-    Quadrant n holds angles in [n 90, (n + 1) 90) degrees. cfx is cadpath's branch number,
-    4 shoulder + 2 wrist + elbow (bits set for the "-" solutions), the configuration the
-    reachability check chose.
+
+def rapid(job: ExportJob) -> str:
+    """A ``MODULE`` with ``PERS tooldata``, ``TASK PERS wobjdata``, ``CONST robtarget`` per move end and
+    one ``PROC`` of ``MoveJ`` (approach point), ``MoveL`` and ``MoveC`` moves.
+
+    Positions in mm, quaternions w-first. The work object's user frame is given relative to the
+    robot's base frame. Configuration monitoring is off (``ConfJ \\Off``, ``ConfL \\Off``): the
+    reachability check is done on a UR model, whose joint configuration means nothing to an ABB
+    arm, so the robtargets' confdata is [0,0,0,0] and the controller picks the configuration
+    closest to where the robot is. Zones: every size (pzone_tcp, pzone_ori, pzone_eax, zone_leax)
+    is rounded down at the printed precision and at most half the distance to each neighbouring
+    move's end, so neighbouring zones never overlap; the first and last moves are ``fine``.
     """
-    if q is None:
-        return "[0,0,0,0]"
-    quad = np.floor(np.asarray(q)[[0, 3, 5]] / (np.pi / 2)).astype(int)
-    return f"[{quad[0]},{quad[1]},{quad[2]},{0 if branch is None or branch < 0 else int(branch)}]"
-
-
-def rapid(job: ExportJob, *, tool_mass: float = 1.0) -> str:
-    """A ``MODULE`` with ``PERS tooldata``, ``TASK PERS wobjdata``, ``CONST robtarget`` per target and
-    ``PROC main()`` of ``MoveL`` moves. Positions in mm, quaternions w-first. Zones are at most
-    half the distance to the neighbouring targets; the first and last moves are ``fine``.
-    """
-    mm = 1000.0
+    names = Namer("rapid")
+    module = names.name(job.name, "path")
+    routine = names.name(job.name, "path", suffix="_run")
+    wobj = names.name(job.frame_name, "wobj")
+    tool = names.name("tool_cadpath", "tool")
+    speed = names.name("v_cadpath", "v")
+    home = names.name("home_cadpath", "home") if job.home is not None else ""
+    pp = point_prefix(names)
+    moves = job.moves()
+    ends = np.round(np.stack([m.pose[:3, 3] for m in moves]) * _MM, _DIGITS)
+    radii = blend_radii(ends, [m.exact for m in moves], job.blend * _MM, _ZONE_QUANTUM)
     tq = quaternions(job.tcp[None, :3, :3])[0]
     fq = quaternions(job.frame[None, :3, :3])[0]
-    pq = quaternions(job.poses[:, :3, :3])
-    radii_mm = np.round(job.blend_radii() * mm, 3)
-    wobj = job.frame_name if job.frame_name.replace("_", "a").isalnum() else "wobj_cadpath"
-    lines = [f"MODULE {job.name}"]
-    lines.append(f"  ! cadpath: {len(job.poses)} targets in work object {wobj}; mm, quaternions q1..q4 = w, x, y, z")
+    lines = [f"MODULE {module}"]
+    lines.append(f"  ! cadpath: path {job.name!a}, {len(job.poses)} targets in work frame {job.frame_name!a}")
+    lines.append(f"  ! {len(moves)} moves; mm, quaternions q1..q4 = w, x, y, z")
+    lines.append("  ! work object user frame relative to the robot's base frame; check it against the real cell")
+    lines.append("  ! configuration monitoring off: the reachability check ran on a UR model, not on this arm")
+    lines.append(f"  ! routine {routine}, work object {wobj}, tool {tool}; tool mass {job.payload:.3f} kg")
+    lines += [f"  ! {n}" for n in names.header()]
+    lines += [f"  ! {n}" for n in job.notes]
     lines += [f"  ! {w}" for w in job.warning_lines()]
+    cog = _vec(job.cog * _MM)
     lines.append(
-        f"  PERS tooldata tcadpath := [TRUE,[{_vec(job.tcp[:3, 3] * mm)},{_vec(tq, 9)}],[{tool_mass:.3f},[0,0,1],[1,0,0,0],0,0,0]];"
+        f"  PERS tooldata {tool} := [TRUE,[{_vec(job.tcp[:3, 3] * _MM)},{_vec(tq, 9)}],[{job.payload:.3f},{cog},[1,0,0,0],0,0,0]];"
     )
     lines.append(
-        f'  TASK PERS wobjdata {wobj} := [FALSE,TRUE,"",[{_vec(job.frame[:3, 3] * mm)},{_vec(fq, 9)}],[[0,0,0],[1,0,0,0]]];'
+        f'  TASK PERS wobjdata {wobj} := [FALSE,TRUE,"",[{_vec(job.frame[:3, 3] * _MM)},{_vec(fq, 9)}],[[0,0,0],[1,0,0,0]]];'
     )
-    lines.append(f"  CONST speeddata vcadpath := [{job.speed * mm:.3f},500,5000,1000];")
+    lines.append(f"  CONST speeddata {speed} := [{job.speed * _MM:.3f},500,5000,1000];")
     zones: dict[float, str] = {}
-    for r in radii_mm:
-        if r > 0 and r not in zones:
-            zones[float(r)] = f"zcadpath{len(zones)}"
+    for r in radii:
+        if r > 0 and float(r) not in zones:
+            zones[float(r)] = names.name(f"z_cadpath{len(zones)}", "z")
     for r, zname in zones.items():
-        lines.append(
-            f"  CONST zonedata {zname} := [FALSE,{r:.3f},{1.5 * r:.3f},{1.5 * r:.3f},{0.15 * r:.3f},{1.5 * r:.3f},{0.15 * r:.3f}];"
-        )
-    for i, pose in enumerate(job.poses):
-        q = None if job.q is None else job.q[i]
-        b = None if job.branch is None else int(job.branch[i])
-        lines.append(f"  CONST robtarget p{i} := [{_vec(pose[:3, 3] * mm)},{_vec(pq[i], 9)},{confdata(q, b)},{EXTAX}];")
-    lines.append("  PROC main()")
-    for i, r in enumerate(radii_mm):
-        zone = zones.get(float(r), "fine")
-        lines.append(f"    MoveL p{i}, vcadpath, {zone}, tcadpath \\WObj:={wobj};")
+        ori = 0.15 * r
+        lines.append(f"  CONST zonedata {zname} := [FALSE,{r:.3f},{r:.3f},{r:.3f},{ori:.3f},{r:.3f},{ori:.3f}];")
+    if job.home is not None:
+        lines.append(f"  CONST jointtarget {home} := [{_vec(np.degrees(job.home))},{EXTAX}];")
+
+    def robtarget(name: str, pose: np.ndarray) -> None:
+        q = quaternions(pose[None, :3, :3])[0]
+        lines.append(f"  CONST robtarget {name} := [{_vec(pose[:3, 3] * _MM)},{_vec(q, 9)},[0,0,0,0],{EXTAX}];")
+
+    for m in moves:
+        if m.via is not None:
+            robtarget(f"{pp}{m.tag}v", m.via)
+        robtarget(f"{pp}{m.tag}", m.pose)
+    lines.append(f"  PROC {routine}()")
+    lines.append("    ConfJ \\Off;")
+    lines.append("    ConfL \\Off;")
+    tail = f"{tool} \\WObj:={wobj};"
+    if job.home is not None:
+        lines.append(f"    MoveAbsJ {home}, {speed}, fine, {tail}")
+    for i, m in enumerate(moves):
+        zone = zones.get(float(radii[i]), "fine")
+        if m.kind == "joint":
+            lines.append(f"    MoveJ {pp}{m.tag}, {speed}, fine, {tail} ! {m.label}")
+        elif m.kind == "circular":
+            lines.append(f"    MoveC {pp}{m.tag}v, {pp}{m.tag}, {speed}, {zone}, {tail} ! {m.label}")
+        else:
+            lines.append(f"    MoveL {pp}{m.tag}, {speed}, {zone}, {tail} ! {m.label}")
+    if job.home is not None:
+        lines.append(f"    MoveAbsJ {home}, {speed}, fine, {tail}")
     lines.append("  ENDPROC")
     lines.append("ENDMODULE")
     return "\n".join(lines) + "\n"

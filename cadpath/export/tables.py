@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from cadpath.export.job import ExportError, ExportJob, program_name
+from cadpath.export.job import ExportError, ExportJob
 from cadpath.export.rotations import ROTATIONS, convert
 from cadpath.path.targets import Targets
 
@@ -64,6 +64,7 @@ def table_json(job: ExportJob, *, units: str = "m", rotation: str = "quaternion"
         "path": job.name,
         "frame": job.frame_name,
         "frame_in_base": job.frame.tolist(),
+        "base": "the controller's Base frame (URDF link 'base'); frame_in_base is T_base_frame, metres",
         "units": units,
         "rotation": rotation,
         "rotation_convention": ROTATION_TEXT[rotation],
@@ -75,7 +76,7 @@ def table_json(job: ExportJob, *, units: str = "m", rotation: str = "quaternion"
 
 def targets_csv(targets: Targets, *, frame_name: str = "world", path_name: str = "path", header: bool = True) -> str:
     """A metres / quaternion CSV of :class:`Targets` already expressed in ``frame_name``."""
-    job = ExportJob(program_name(path_name), targets.poses, frame_name, s=targets.s, segment=targets.segment)
+    job = ExportJob(path_name, targets.poses, frame_name, s=targets.s, segment=targets.segment)
     text = table_csv(job)
     return text if header else "".join(line + "\n" for line in text.splitlines() if line[:1].isdigit())
 

@@ -1,37 +1,79 @@
-"""URScript programs: ``movel`` through targets given relative to a feature (work frame) pose."""
+"""URScript programs: a joint move to the approach point, then ``movel`` / ``movec`` relative to a
+feature (work frame) pose, all in the UR controller's Base frame."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from cadpath.export.job import ExportJob
+from cadpath.export.motion import blend_radii
+from cadpath.export.names import Namer
 from cadpath.export.rotations import rotvecs
 
+_DIGITS = 9  # positions [m] and rotation vectors [rad]
+_R_QUANTUM = 1e-6  # blend radii [m], printed with 6 decimals
 
-def _pose(values: list[float]) -> str:
-    return "p[" + ", ".join(f"{v:.9f}" for v in values) + "]"
+
+def _pose(values: np.ndarray) -> str:
+    return "p[" + ", ".join(f"{v:.{_DIGITS}f}" for v in values) + "]"
+
+
+def _joints(q: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.9f}" for v in q) + "]"
+
+
+def _printed(values: np.ndarray) -> np.ndarray:
+    return np.round(values, _DIGITS)
 
 
 def urscript(job: ExportJob) -> str:
-    """A ``def name(): ... end`` program with its final call.
+    """A ``def name(): ... end`` program; ``end`` is the file's last line.
 
-    The work frame is the feature pose ``frame = p[x, y, z, rx, ry, rz]`` in the base frame
-    (metres, rotation vector in radians); each target is ``pose_trans(frame, p[...])``, moved to
-    with ``movel(..., a=, v=, r=)``. Blend radii are at most half the distance to each neighbour
-    (so neighbouring blends never overlap) and 0 at the first and last target.
+    Poses are in the controller's Base frame (the pendant's Base, URDF ``base``): the feature
+    frame is ``p[x, y, z, rx, ry, rz]`` (metres, rotation vector), each target is
+    ``pose_trans(frame, p[...])``. The first move is ``movej`` to the checked joint solution of the
+    approach point; arcs are ``movec(via, to, ..., mode=0)`` (orientation interpolated from the
+    start to the end pose). Blend radii are rounded down at the printed precision so that
+    neighbouring blends never overlap; the approach point, the first and last target and the
+    retract point are reached exactly (r = 0).
     """
-    fr = job.frame
-    fr_rv = rotvecs(fr[None, :3, :3])[0]
-    tcp_rv = rotvecs(job.tcp[None, :3, :3])[0]
-    rv = rotvecs(job.poses[:, :3, :3])
-    radii = job.blend_radii()
-    lines = [f"def {job.name}():"]
-    lines.append(f"  # cadpath: {len(job.poses)} targets in work frame {job.frame_name!r}; metres, radians")
-    lines += [f"  # {w}" for w in job.warning_lines()]
-    lines.append(f"  set_tcp({_pose([*job.tcp[:3, 3], *tcp_rv])})")
-    lines.append(f"  frame = {_pose([*fr[:3, 3], *fr_rv])}")
+    names = Namer("urscript")
+    prog = names.name(job.name, "path")
+    frame = names.name(job.frame_name, "wobj")
+    moves = job.moves()
+    rv = rotvecs(np.stack([m.pose[:3, :3] for m in moves]))
+    ends = _printed(np.stack([m.pose[:3, 3] for m in moves]))
+    radii = blend_radii(ends, [m.exact for m in moves], job.blend, _R_QUANTUM)
     a, v = job.acceleration, job.speed
-    for i, (pose, r) in enumerate(zip(job.poses, radii, strict=True)):
-        target = _pose([*pose[:3, 3], *rv[i]])
-        lines.append(f"  movel(pose_trans(frame, {target}), a={a:.4f}, v={v:.4f}, r={r:.6f})  # target {i}")
+    qa, qv = 2.0 * job.joint_speed, job.joint_speed
+    fr_rv = rotvecs(job.frame[None, :3, :3])[0]
+    tcp_rv = rotvecs(job.tcp[None, :3, :3])[0]
+    arcs = sum(m.kind == "circular" for m in moves)
+    lines = [f"def {prog}():"]
+    lines.append(f"  # cadpath: path {job.name!a}, {len(job.poses)} targets in work frame {job.frame_name!a}")
+    lines.append(f"  # {len(moves)} moves ({arcs} circular); metres, radians, rotation vectors")
+    lines.append("  # poses are in the controller's Base frame (as the pendant shows it; the URDF link 'base')")
+    lines += [f"  # {n}" for n in names.header()]
+    lines += [f"  # {n}" for n in job.notes]
+    lines += [f"  # {w}" for w in job.warning_lines()]
+    lines.append(f"  set_tcp({_pose(np.concatenate([job.tcp[:3, 3], tcp_rv]))})")
+    cog = ", ".join(f"{c:.6f}" for c in job.cog)
+    lines.append(f"  set_payload({job.payload:.3f}, [{cog}])  # tool mass [kg] and centre of gravity [m]")
+    lines.append(f"  {frame} = {_pose(np.concatenate([job.frame[:3, 3], fr_rv]))}")
+    if job.home is not None:
+        lines.append(f"  movej({_joints(job.home)}, a={qa:.6f}, v={qv:.6f})  # home")
+    for i, m in enumerate(moves):
+        target = f"pose_trans({frame}, {_pose(np.concatenate([m.pose[:3, 3], rv[i]]))})"
+        if m.kind == "joint":
+            goal = _joints(job.q_approach) if job.q_approach is not None else target
+            lines.append(f"  movej({goal}, a={qa:.6f}, v={qv:.6f}, r=0)  # {m.label}")
+        elif m.kind == "circular":
+            assert m.via is not None
+            via = f"pose_trans({frame}, {_pose(np.concatenate([m.via[:3, 3], rotvecs(m.via[None, :3, :3])[0]]))})"
+            lines.append(f"  movec({via}, {target}, a={a:.6f}, v={v:.6f}, r={radii[i]:.6f}, mode=0)  # {m.label}")
+        else:
+            lines.append(f"  movel({target}, a={a:.6f}, v={v:.6f}, r={radii[i]:.6f})  # {m.label}")
+    if job.home is not None:
+        lines.append(f"  movej({_joints(job.home)}, a={qa:.6f}, v={qv:.6f})  # home")
     lines.append("end")
-    lines.append(f"{job.name}()")
     return "\n".join(lines) + "\n"

@@ -3,12 +3,14 @@
 from cadpath.project.build import Project, segment_from_doc, surface_oriented
 from cadpath.project.document import (
     ProjectError,
+    clean_temporary_files,
     dump_project,
     parse_project,
     read_project,
     resolve_mesh,
     save_project,
     write_atomic,
+    write_files,
 )
 from cadpath.project.schema import FORMAT, VERSION, CellPartDoc, FrameDoc, PathDoc, ProjectDoc, RobotDoc, SegmentDoc
 
@@ -23,6 +25,7 @@ __all__ = [
     "ProjectError",
     "RobotDoc",
     "SegmentDoc",
+    "clean_temporary_files",
     "dump_project",
     "parse_project",
     "read_project",
@@ -31,4 +34,5 @@ __all__ = [
     "segment_from_doc",
     "surface_oriented",
     "write_atomic",
+    "write_files",
 ]

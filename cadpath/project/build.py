@@ -140,69 +140,6 @@ class Project:
         poses = invert_pose(frame) @ world.poses
         return Targets(poses, world.s, world.segment), frame
 
-    def export_job(
-        self,
-        name: str,
-        *,
-        frame: str | None = None,
-        speed: float = 0.05,
-        acceleration: float = 0.5,
-        blend: float = 0.002,
-        report: Any = None,
-        force: bool = False,
-        real_frame: FloatArray | None = None,
-    ) -> Any:
-        """An :class:`~cadpath.export.ExportJob` of a path in a work frame.
-
-        Args:
-            name: the path.
-            frame: the work frame to express the targets in: a frame's name, "world", or None for
-                the path's own (the world if the path names none).
-            speed, acceleration, blend: motion parameters [m/s, m/s^2, m].
-            report: the path's :class:`~cadpath.reach.ReachReport`, for configuration data and to
-                refuse unreachable targets.
-            force: export even if ``report`` fails targets (the file then says which).
-            real_frame: ``T_base_frame`` of the calibrated real work frame (see
-                :func:`cadpath.export.calibrate`); by default the CAD frame seen from the CAD base.
-
-        Raises:
-            ExportError: the report fails targets and ``force`` is False (their indices listed).
-        """
-        from cadpath.export import ExportError, ExportJob
-        from cadpath.export.job import program_name
-
-        frame_name = frame if frame is not None else self.path_doc(name).frame
-        if frame_name == "world" and all(f.name != "world" for f in self.doc.frames):
-            frame_name = None
-        world = self.targets(name)
-        t_world_frame = self.frame_pose(frame_name)
-        base = np.asarray(self.doc.robot.base, dtype=np.float64)
-        unreachable: tuple[int, ...] = ()
-        if report is not None:
-            bad = [int(i) for i in np.flatnonzero(~report.ok)]
-            if bad and not force:
-                shown = ", ".join(str(i) for i in bad[:30]) + (f" and {len(bad) - 30} more" if len(bad) > 30 else "")
-                raise ExportError(
-                    f"path {name!r}: {len(bad)} targets fail the reachability check (targets {shown}); "
-                    "fix them, or force the export (the file then lists them)"
-                )
-            unreachable = tuple(bad)
-        return ExportJob(
-            name=program_name(name),
-            poses=invert_pose(t_world_frame) @ world.poses,
-            frame_name=frame_name or "world",
-            frame=real_frame if real_frame is not None else invert_pose(base) @ t_world_frame,
-            tcp=np.asarray(self.doc.robot.tcp, dtype=np.float64),
-            q=None if report is None else report.q,
-            branch=None if report is None else report.branch,
-            speed=speed,
-            acceleration=acceleration,
-            blend=blend,
-            s=world.s,
-            segment=world.segment,
-            unreachable=unreachable,
-        )
-
 
 def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targets:
     """Replace the orientation of the given segments' targets: tool z along the inward surface normal.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -113,22 +114,86 @@ def dump_project(doc: ProjectDoc) -> str:
     return json.dumps(doc.model_dump(mode="json", exclude_none=True), indent=2) + "\n"
 
 
-def write_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` beside ``path``, flush it to disk, then rename over ``path``.
+def _mode_for(target: Path) -> int:
+    """The mode a written file gets: the existing file's, else what the umask gives a new file."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except FileNotFoundError:
+        mask = os.umask(0)
+        os.umask(mask)
+        return 0o666 & ~mask
 
-    A crash at any point leaves either the old file or the new one, never a mix.
-    """
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+
+def _check_target(target: Path, force: bool) -> None:
+    if target.is_symlink() and not force:
+        raise ProjectError(f"{target} is a symbolic link; refusing to replace it (force to write anyway)")
+    if target.exists() and not target.is_file() and not target.is_symlink():
+        raise ProjectError(f"{target} is not a regular file (a device, folder or pipe); choose another name")
+
+
+def _write_temp(target: Path, text: str) -> str:
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=TEMP_SUFFIX, dir=target.parent or ".")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()
+            os.chmod(tmp, _mode_for(target))
             os.fsync(f.fileno())
-        os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return tmp
+
+
+#: Ending of the temporary files :func:`write_atomic` writes beside their target.
+TEMP_SUFFIX = ".cadpath-tmp"
+
+
+def write_atomic(path: str | Path, text: str, *, force: bool = False) -> None:
+    """Write ``text`` beside ``path``, flush it to disk, then rename over ``path``.
+
+    A crash at any point leaves either the old file or the new one, never a mix. The file keeps
+    the mode it had (a new one gets the umask's); a symbolic link is refused unless ``force``,
+    a device or folder always.
+    """
+    write_files([(path, text)], force=force)
+
+
+def write_files(files: list[tuple[str | Path, str]], *, force: bool = False) -> None:
+    """Write several files together (both or neither, e.g. a KRL .src and .dat), each atomically.
+
+    Every file is written to a temporary file first; only when all are on disk are they renamed
+    into place, so a failure while writing leaves every target as it was.
+    """
+    targets = [Path(p) for p, _ in files]
+    for t in targets:
+        _check_target(t, force)
+    temps: list[str] = []
+    try:
+        for t, (_, text) in zip(targets, files, strict=True):
+            temps.append(_write_temp(t, text))
+        for tmp, t in zip(temps, targets, strict=True):
+            os.replace(tmp, t)
+    except BaseException:
+        for tmp in temps:
+            Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def clean_temporary_files(folder: str | Path, older_than: float = 60.0) -> int:
+    """Remove temporary files left by killed writes in ``folder`` (older than ``older_than`` s)."""
+    import time
+
+    removed = 0
+    now = time.time()
+    for tmp in Path(folder).glob(f".*{TEMP_SUFFIX}"):
+        try:
+            if now - tmp.stat().st_mtime > older_than:
+                tmp.unlink()
+                removed += 1
+        except OSError:
+            continue
+    return removed
 
 
 def save_project(doc: ProjectDoc, path: str | Path) -> None:

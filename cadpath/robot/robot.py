@@ -19,6 +19,7 @@ from cadpath.checks import FloatArray, _show, as_array
 from cadpath.errors import GeometryError
 from cadpath.path.frames import invert_pose
 from cadpath.robot import ur_ik
+from cadpath.robot.controller import T_BASE_LINK_CONTROLLER
 from cadpath.robot.kinematics import Chain
 from cadpath.robot.models import RobotSpec, URParameters, share_dir, spec
 
@@ -37,8 +38,8 @@ def _executor() -> ThreadPoolExecutor:
 #: IK branches whose forward kinematics misses the pose by more than this are discarded [m, rad].
 IK_RESIDUAL = 1e-9
 
-# Pinocchio's base_link -> tool0 equals Rz(pi) @ T_DH(q) (see ARCHITECTURE.md)
-_RZ_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
+# Pinocchio's base_link -> tool0 equals Rz(pi) @ T_DH(q): the DH base is the controller's Base frame
+_DH_BASE_LINK = invert_pose(T_BASE_LINK_CONTROLLER)
 
 
 def check_poses(value: Any, name: str = "poses") -> FloatArray:
@@ -145,7 +146,7 @@ class Robot:
 
     def flange_in_dh(self, T_world_tool: FloatArray) -> FloatArray:
         """Flange poses in the DH base frame the closed-form IK works in, shape (N, 4, 4)."""
-        return _RZ_PI @ self.tool_to_flange_in_base(T_world_tool)
+        return _DH_BASE_LINK @ self.tool_to_flange_in_base(T_world_tool)
 
     def solve_ik(self, T_world_tool: Any, *, verify: str = "batch") -> IKSolution:
         """All closed-form IK branches of tool poses, verified by forward kinematics.
@@ -171,7 +172,7 @@ class Robot:
 
     def _solve_ik(self, poses: FloatArray, verify: str) -> IKSolution:
         flange = self.tool_to_flange_in_base(poses)
-        dh_pose = _RZ_PI @ flange  # as flange_in_dh, reusing the flange poses for the check below
+        dh_pose = _DH_BASE_LINK @ flange  # as flange_in_dh, reusing the flange poses for the check below
         qs, solved = ur_ik.solve(self.dh, dh_pose[:, :3, :3], dh_pose[:, :3, 3])  # (6, 8, N), (8, N)
         n = len(poses)
         qs, solved = self._resolve_wrist_singular(dh_pose, qs, solved)
