@@ -15,8 +15,18 @@ DEMO_PROJECT = Path(__file__).resolve().parents[1] / "assets" / "demo" / "projec
 def _cmd_studio(args: argparse.Namespace) -> int:
     from app.studio import run_studio
 
-    run_studio(args.project or DEMO_PROJECT, host=args.host, port=args.port)
+    run_studio(args.project or DEMO_PROJECT, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin))
     return 0
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"port must be a whole number from 1 to 65535, got {text!r}") from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be from 1 to 65535, got {value}")
+    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -24,7 +34,13 @@ def parser() -> argparse.ArgumentParser:
     studio = sub.add_parser("studio", help="open the browser studio on a project (the demo project by default)")
     studio.add_argument("project", nargs="?", help="project JSON file (default: the bundled demo)")
     studio.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
-    studio.add_argument("--port", type=int, default=8080)
+    studio.add_argument("--port", type=_port, default=8080, help="port (1-65535, default 8080)")
+    studio.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        help="another web origin allowed to connect, e.g. http://my-host:8080 (repeatable)",
+    )
     studio.set_defaults(func=_cmd_studio)
     return p
 

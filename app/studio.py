@@ -20,9 +20,10 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from app.access import limit_uploads, policy_for, serve_guarded
 from app.scene import SceneView
 from app.state import COLOR_MODES, MODE_LABELS, MODES, StudioError, StudioState
-from app.state.studio import FRAME_RULES
+from app.state.studio import FRAME_RULES, MAX_UPLOAD
 from cadpath.errors import CadpathError
 from cadpath.export import ExportOptions
 from cadpath.export.calibration import parse_joints, parse_taught
@@ -68,9 +69,14 @@ def _surface_image(rules: str) -> np.ndarray:
 class Studio:
     """The running studio: server, scene view and panels around one :class:`StudioState`."""
 
-    def __init__(self, state: StudioState, *, host: str = "127.0.0.1", port: int = 8080) -> None:
+    def __init__(
+        self, state: StudioState, *, host: str = "127.0.0.1", port: int = 8080, allow_origins: tuple[str, ...] = ()
+    ) -> None:
         self.state = state
-        self.server = viser.ViserServer(host=host, port=port, label="cadpath studio")
+        self.access = policy_for(host, allow_origins)
+        with serve_guarded(self.access):
+            self.server = viser.ViserServer(host=host, port=port, label="cadpath studio")
+        limit_uploads(self.server, MAX_UPLOAD, self._refuse_upload)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.server.initial_camera.position = (1.05, -0.75, 0.75)
         self.server.initial_camera.look_at = (0.42, 0.0, 0.1)
@@ -83,7 +89,45 @@ class Studio:
         self.view.on_key_moved = self._on_key_moved
         self._build_gui()
         state.listeners.append(self.refresh)
-        self.refresh()
+        with state.lock:
+            self.refresh()
+        self.server.on_client_connect(self._offer_recovery)
+
+    def _refuse_upload(self, client_id: Any, message: str) -> None:
+        client = self.server.get_clients().get(client_id)
+        self._set_status(f"Refused: {message}")
+        self._notify(client, "Refused", message, "red")
+
+    def url(self) -> str:
+        """The address to open, with the access token when one is needed."""
+        token = f"/?token={self.access.token}" if self.access.token else ""
+        host = self.server.get_host()
+        shown = f"[{host}]" if ":" in host else host
+        return f"http://{shown}:{self.server.get_port()}{token}"
+
+    def _offer_recovery(self, client: Any) -> None:
+        """Ask a new tab whether to restore unsaved work found at start (nothing is overwritten first)."""
+        if self.state.offered_recovery is None:
+            return
+        with client.gui.add_modal("Unsaved work found") as modal:
+            client.gui.add_markdown(
+                f"Restore unsaved work from **{self.state.recovery_time()}**? It was autosaved to "
+                f"`{self.state.offered_recovery.name}` after the project was last saved."
+            )
+            restore = client.gui.add_button("Restore unsaved work")
+            discard = client.gui.add_button("Discard it")
+
+        def choose(keep: bool) -> Callable[[Any], None]:
+            def _(event: Any) -> None:
+                if self.state.offered_recovery is not None:
+                    self.state.resolve_recovery(keep)
+                    self._set_status("restored the unsaved work" if keep else "discarded the unsaved work")
+                modal.close()
+
+            return _
+
+        restore.on_click(self._guard(choose(True)))
+        discard.on_click(self._guard(choose(False)))
 
     # -- errors become notifications -----------------------------------------------------------
 
@@ -97,7 +141,12 @@ class Studio:
         def wrapper(event: Any = None, *args: Any) -> Any:
             client = getattr(event, "client", None)
             try:
-                return fn(event, *args)
+                # one callback at a time owns the document, its derived results and the scene:
+                # viser runs callbacks on a thread pool, and the cell's spatial index is not
+                # thread-safe; value callbacks read the widget's latest value, so rapid edits
+                # coalesce (the last value wins) and repeated ones are no-ops
+                with self.state.lock:
+                    return fn(event, *args)
             except CadpathError as err:
                 self._set_status(f"Refused: {err}")
                 self._notify(client, "Refused", str(err), "red")
@@ -341,7 +390,8 @@ class Studio:
 
     def _on_key_moved(self, key: tuple[str, int, int], position: np.ndarray) -> None:
         try:
-            self.state.move_key_point(*key, position)
+            with self.state.lock:
+                self.state.move_key_point(*key, position)
             self._set_status(f"moved key point {key[2]} of segment {key[1]}")
         except CadpathError as err:
             self._set_status(f"Refused: {err}")
@@ -444,8 +494,9 @@ class Studio:
                 k = int(self.replay_slider.value) + step
                 if k >= len(run.time):
                     break
-                self.replay_slider.value = k  # type: ignore[misc]  # viser's slider setter is untyped
-                self._show_sample(k)
+                with self.state.lock:
+                    self.replay_slider.value = k  # type: ignore[misc]  # viser's slider setter is untyped
+                    self._show_sample(k)
                 time.sleep(1.0 / fps)
 
         self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-replay")
@@ -570,14 +621,27 @@ class Studio:
         self.reach_md.content = text
 
 
-def run_studio(project: str | Path, *, host: str = "127.0.0.1", port: int = 8080, block: bool = True) -> Studio:
+def run_studio(
+    project: str | Path,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    block: bool = True,
+    allow_origins: tuple[str, ...] = (),
+) -> Studio:
     """Start the studio on a project file; blocks until interrupted when ``block``."""
     if host not in ("127.0.0.1", "localhost", "::1"):
         log.warning("binding the studio to %s makes it reachable from other machines", host)
-        print(f"warning: the studio is bound to {host}, reachable from other machines", flush=True)
+        print(f"warning: the studio is bound to {host}, reachable from other machines; it asks for a token", flush=True)
     state = StudioState.open(project)
-    studio = Studio(state, host=host, port=port)
-    print(f"cadpath studio on http://{host}:{studio.server.get_port()} ({project})", flush=True)
+    if state.offered_recovery is not None:
+        print(
+            f"unsaved work from {state.recovery_time()} found in {state.offered_recovery}; "
+            "the studio asks whether to restore it",
+            flush=True,
+        )
+    studio = Studio(state, host=host, port=port, allow_origins=allow_origins)
+    print(f"cadpath studio on {studio.url()} ({project})", flush=True)
     if block:
         stop = threading.Event()
         try:

@@ -148,6 +148,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             settings,
             gains,
             controller=args.controller if args.controller != "none" else "fuzzy-pi",
+            max_evaluations=args.max_evals,
+            progress=lambda k, most, best: _progress(f"tuning: evaluation {k} of at most {most}, best cost {best:.4f}"),
         )
         gains = result.gains
         print(
@@ -234,6 +236,7 @@ def build_parser(return_subparsers: bool = False) -> Any:
     sim.add_argument("--speed-mm-s", type=float, default=10.0, help="path speed [mm/s]")
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument("--tune", action="store_true", help="search the scaling factors first (scipy.optimize)")
+    sim.add_argument("--max-evals", type=int, default=80, help="most cost evaluations when tuning (default 80)")
     sim.add_argument("-o", "--output", help="write the chosen controller's time series as CSV")
     sim.set_defaults(func=_cmd_simulate)
     return (parser, sub) if return_subparsers else parser
@@ -271,6 +274,10 @@ def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> i
         return 2
     except OSError as err:
         print(f"cadpath: error: {err}", file=sys.stderr)
+        return 2
+    except (ValueError, OverflowError, RecursionError, MemoryError, TypeError) as err:
+        # bad input that slipped past the checks: one line and exit 2, never a traceback
+        print(f"cadpath: error: {type(err).__name__}: {err}", file=sys.stderr)
         return 2
     return code
 

@@ -37,3 +37,10 @@ CONTINUITY = 1e-6
 
 #: Largest Nagata phase angle (eq. 14, alpha < 180 degrees), with a margin against round-off [rad].
 MAX_NAGATA_ANGLE = 3.141592653589793 - 1e-6
+
+#: A Nagata curve whose apex lies farther from its chord than this many chord lengths is refused:
+#: nearly (not exactly) parallel normals make eq. 15's c explode (5 cm to 50 m off a 100 mm chord).
+MAX_NAGATA_BULGE = 1.0
+
+#: The largest number of targets one path may produce (all its segments together).
+MAX_TARGETS_PER_PATH = 2_000_000

@@ -8,6 +8,7 @@ import trimesh
 
 from app.state import Pick, StudioError, StudioState, colors_for
 from app.state.studio import MAX_UPLOAD
+from cadpath.errors import CadpathError
 from cadpath.project import read_project
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,7 +167,7 @@ def test_mesh_upload_checks(state, tmp_path):
 
 def test_load_json_refuses_bad_documents(state):
     before = state.project_json()
-    with pytest.raises(StudioError, match="not valid JSON"):
+    with pytest.raises(CadpathError, match="not valid JSON"):
         state.load_json("{")
     data = json.loads(before)
     data["paths"][0]["segments"][0]["step"] = 0

@@ -94,6 +94,8 @@ class StudioState:
     lock: threading.RLock = field(default_factory=threading.RLock)
 
     def __post_init__(self) -> None:
+        self.offered_recovery: FilePath | None = None
+        """A recovery file of unsaved work waiting for the user's choice (never overwritten meanwhile)."""
         self.calibration_report = ""
         self.approach = 0.02
         """Approach / retract distance along the tool axis [m], drawn and used by the export."""
@@ -110,9 +112,63 @@ class StudioState:
 
     @classmethod
     def open(cls, path: str | FilePath, recovery_path: str | FilePath | None = None) -> StudioState:
+        """Open a project; a recovery file newer than it is kept and offered (see :meth:`recovery`)."""
+        from cadpath.project import clean_temporary_files
+
         project = Project.open(path)
+        clean_temporary_files(project.folder)
         rec = FilePath(recovery_path) if recovery_path else FilePath(path).with_suffix(".recovery.json")
-        return cls(project, rec)
+        state = cls(project, rec)
+        state.offered_recovery = state._find_recovery()
+        return state
+
+    # -- recovery of unsaved work ----------------------------------------------------------
+
+    def _find_recovery(self) -> FilePath | None:
+        rec, proj = self.recovery_path, self.project.path
+        if rec is None or not rec.is_file() or proj is None:
+            return None
+        try:
+            newer = rec.stat().st_mtime > proj.stat().st_mtime
+            differs = rec.read_text(encoding="utf-8") != dump_project(self.doc)
+        except OSError:
+            return None
+        return rec if newer and differs else None
+
+    def recovery_time(self) -> str:
+        """When the offered recovery file was written (local time), or ""."""
+        import datetime
+
+        if self.offered_recovery is None:
+            return ""
+        stamp = datetime.datetime.fromtimestamp(self.offered_recovery.stat().st_mtime)
+        return stamp.strftime("%Y-%m-%d %H:%M:%S")
+
+    def resolve_recovery(self, restore: bool) -> None:
+        """Restore the offered unsaved work (undoable) or discard it; edits wait for this choice."""
+        with self.lock:
+            rec = self.offered_recovery
+            if rec is None:
+                raise StudioError("there is no unsaved work to restore")
+            if restore:
+                from cadpath.project import read_project
+
+                doc = read_project(rec)
+                self._check_meshes(doc)
+                self.offered_recovery = None
+                self.commit(doc)
+            else:
+                self.offered_recovery = None
+                rec.unlink(missing_ok=True)
+        self._notify()
+
+    def _check_meshes(self, doc: ProjectDoc) -> None:
+        """Every mesh of ``doc`` resolves inside the project folder and loads (nothing changes)."""
+        candidate = Project(doc, self.project.folder, self.project.path)
+        try:
+            candidate.cell()
+        except CadpathError as err:
+            raise StudioError(f"refused, the document is unchanged: {err}") from err
 
     @property
     def doc(self) -> ProjectDoc:
@@ -125,8 +181,17 @@ class StudioState:
             listener()
 
     def commit(self, new_doc: ProjectDoc, *, select: str | None = None) -> None:
-        """Replace the document after checking that every path still discretizes."""
+        """Replace the document after checking that every path still discretizes and autosaving it.
+
+        All or nothing: a document that does not validate, or that cannot be autosaved, is not
+        applied and the error says why.
+        """
         with self.lock:
+            if self.offered_recovery is not None:
+                raise StudioError(
+                    f"unsaved work from {self.recovery_time()} was found: restore or discard it first "
+                    "(File tab), so that it is not overwritten"
+                )
             checked = parse_project(new_doc.model_dump(mode="json"), "the edited project")
             candidate = Project(
                 checked,
@@ -137,6 +202,7 @@ class StudioState:
             for p in checked.paths:
                 if p.segments:
                     candidate.targets(p.name)
+            self._autosave(checked)
             self.history.append(dump_project(self.doc))
             self.future.clear()
             self.project = candidate
@@ -144,7 +210,6 @@ class StudioState:
                 self.selected_path = select
             if self.selected_path not in {p.name for p in checked.paths}:
                 self.selected_path = checked.paths[0].name if checked.paths else None
-            self._autosave()
         self._notify()
 
     def _edit(self) -> ProjectDoc:
@@ -154,31 +219,41 @@ class StudioState:
         import json
 
         doc = parse_project(json.loads(text), "history")
+        self._autosave(doc)
         self.project = self.project.derive(doc)
         if self.selected_path not in {p.name for p in doc.paths}:
             self.selected_path = doc.paths[0].name if doc.paths else None
         self.pending.clear()
-        self._autosave()
 
     def undo(self) -> None:
         with self.lock:
             if not self.history:
                 raise StudioError("nothing to undo")
-            self.future.append(dump_project(self.doc))
-            self._restore(self.history.pop())
+            current = dump_project(self.doc)
+            self._restore(self.history[-1])
+            self.history.pop()
+            self.future.append(current)
         self._notify()
 
     def redo(self) -> None:
         with self.lock:
             if not self.future:
                 raise StudioError("nothing to redo")
-            self.history.append(dump_project(self.doc))
-            self._restore(self.future.pop())
+            current = dump_project(self.doc)
+            self._restore(self.future[-1])
+            self.future.pop()
+            self.history.append(current)
         self._notify()
 
-    def _autosave(self) -> None:
-        if self.recovery_path is not None:
-            write_atomic(self.recovery_path, dump_project(self.doc))
+    def _autosave(self, doc: ProjectDoc) -> None:
+        if self.recovery_path is None:
+            return
+        try:
+            write_atomic(self.recovery_path, dump_project(doc))
+        except OSError as err:
+            raise StudioError(
+                f"the edit is not applied: the unsaved work cannot be kept in {self.recovery_path} ({err.strerror or err})"
+            ) from err
 
     # -- paths -------------------------------------------------------------------------------
 
@@ -543,13 +618,17 @@ class StudioState:
     def save(self, path: str | FilePath | None = None) -> FilePath:
         target = FilePath(path) if path else self.project.path
         if target is None:
-            raise StudioError("choose a file name to save to")
+            raise StudioError("this project has no file yet (it came from an upload): type a file name and use Save as")
         if target.suffix != ".json":
             raise StudioError(f"a project file ends in .json, got {target.name!r}")
         target = target if target.is_absolute() else self.project.folder / target
         if target.resolve().parent != self.project.folder.resolve():
             raise StudioError("save the project beside its meshes, in the project folder")
+        if self.offered_recovery is not None:
+            raise StudioError("restore or discard the unsaved work found at start first (File tab)")
         self.project.save(target)
+        if self.recovery_path is not None:
+            self.recovery_path.unlink(missing_ok=True)
         return target
 
     def project_json(self) -> str:
@@ -557,14 +636,14 @@ class StudioState:
 
     def load_json(self, text: str, source: str = "uploaded project") -> None:
         """Replace the document by a project given as JSON text (undoable)."""
-        import json
+        from cadpath.project.document import decode_json
 
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise StudioError(f"{source}: not valid JSON ({err.msg} at line {err.lineno})") from None
-        doc = parse_project(data, source)
-        self.commit(doc)
+        doc = parse_project(decode_json(text, source), source)
+        self._check_meshes(doc)
+        with self.lock:
+            self.commit(doc)
+            # a project opened from elsewhere is saved only under a name the user confirms
+            self.project.path = None
 
     def add_mesh(self, filename: str, content: bytes, units: str = "m") -> str:
         """Add an uploaded mesh file to the cell (saved into the project's meshes folder)."""

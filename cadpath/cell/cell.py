@@ -7,6 +7,7 @@ trimesh uses Embree for rays when embreex is installed.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -57,6 +58,8 @@ class Cell:
 
     def __init__(self, parts: Iterable[Part] = ()) -> None:
         self.parts: dict[str, Part] = {}
+        # trimesh's rtree (libspatialindex) and ray engines are not thread-safe: one query at a time
+        self._lock = threading.Lock()
         for part in parts:
             self.add(part, rebuild=False)
         self._rebuild()
@@ -102,9 +105,10 @@ class Cell:
         if self._world is None:
             return None
         d = d / norm
-        if self._intersector is None:
-            self._intersector = self._world.ray
-        locs, _, tris = self._intersector.intersects_location(origin[None], d[None], multiple_hits=True)
+        with self._lock:
+            if self._intersector is None:
+                self._intersector = self._world.ray
+            locs, _, tris = self._intersector.intersects_location(origin[None], d[None], multiple_hits=True)
         if len(tris) == 0:
             return None
         dist = (locs - origin) @ d
@@ -142,10 +146,11 @@ class Cell:
         pts = as_points(points, "points")
         if self._world is None:
             raise CellError("the cell has no parts to query")
-        closest, _, tris = trimesh.proximity.closest_point(self._world, pts)
+        with self._lock:
+            closest, _, tris = trimesh.proximity.closest_point(self._world, pts)
+            if self._corners is None:
+                self._corners = _corner_normals(self._world)
         bary = trimesh.triangles.points_to_barycentric(self._world.triangles[tris], closest)
-        if self._corners is None:
-            self._corners = _corner_normals(self._world)
         normals = np.einsum("nk,nkj->nj", bary, self._corners[tris])
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         face_n = self._world.face_normals[tris]
@@ -162,18 +167,56 @@ class Cell:
 SMOOTHING_ANGLE_DEG = 30.0
 
 
+#: Corners of vertices with more faces round them than this keep their face's own normal: such
+#: vertices are fan centres (CAD exporters draw discs so), where the faces are coplanar anyway, and
+#: comparing every pair of their faces would cost the square of the degree.
+MAX_SMOOTHED_DEGREE = 64
+
+#: Face pairs compared per block, which bounds the memory of the smoothing.
+_PAIR_BLOCK = 1 << 20
+
+
 def _corner_normals(mesh: trimesh.Trimesh) -> FloatArray:
     """Per-corner normals (F, 3, 3): mean of the normals of the faces round each corner, within
-    ``SMOOTHING_ANGLE_DEG`` of the face's own normal."""
-    fn = mesh.face_normals
-    vf = mesh.vertex_faces  # (V, max degree), padded with -1
-    around = vf[mesh.faces]  # (F, 3, D)
-    valid = around >= 0
-    nbr = fn[np.where(valid, around, 0)]  # (F, 3, D, 3)
-    close = np.einsum("fcdj,fj->fcd", nbr, fn) > np.cos(np.radians(SMOOTHING_ANGLE_DEG))
-    summed = np.einsum("fcd,fcdj->fcj", (valid & close).astype(np.float64), nbr)
-    length = np.linalg.norm(summed, axis=2, keepdims=True)
-    return np.where(length > 1e-12, summed / np.where(length > 1e-12, length, 1.0), fn[:, None, :])
+    ``SMOOTHING_ANGLE_DEG`` of the face's own normal.
+
+    Memory is O(faces): corners are sorted by vertex (a sorted adjacency, not a degree-padded
+    array), and the face pairs round each vertex are compared in blocks of ``_PAIR_BLOCK``.
+    """
+    fn = np.asarray(mesh.face_normals, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    n_faces = len(faces)
+    vertex = faces.ravel()
+    face_of = np.repeat(np.arange(n_faces), 3)
+    order = np.argsort(vertex, kind="stable")
+    v_sorted, f_sorted = vertex[order], face_of[order]
+    starts = np.searchsorted(v_sorted, v_sorted, side="left")
+    degree = np.searchsorted(v_sorted, v_sorted, side="right") - starts
+    out = fn[f_sorted].copy()  # corners of high-degree vertices keep the face normal
+    smooth = np.flatnonzero(degree <= MAX_SMOOTHED_DEGREE)
+    cos_max = np.cos(np.radians(SMOOTHING_ANGLE_DEG))
+    counts = degree[smooth]
+    ends = np.cumsum(counts)
+    first = 0
+    while first < len(smooth):
+        last = int(np.searchsorted(ends, (ends[first - 1] if first else 0) + _PAIR_BLOCK, side="right"))
+        last = max(last, first + 1)
+        block = smooth[first:last]
+        c = counts[first:last]
+        corner = np.repeat(np.arange(len(block)), c)
+        offset = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
+        other = f_sorted[starts[block][corner] + offset]
+        own = fn[f_sorted[block]][corner]
+        nbr = fn[other]
+        w = (np.einsum("ij,ij->i", nbr, own) > cos_max).astype(np.float64)
+        for k in range(3):
+            out[block, k] = np.bincount(corner, weights=w * nbr[:, k], minlength=len(block))
+        first = last
+    length = np.linalg.norm(out, axis=1, keepdims=True)
+    out = np.where(length > 1e-12, out / np.where(length > 1e-12, length, 1.0), fn[f_sorted])
+    result = np.empty_like(out)
+    result[order] = out
+    return result.reshape(n_faces, 3, 3)
 
 
 def inward_normal(normal: Any) -> FloatArray:

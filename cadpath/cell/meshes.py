@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import trimesh
@@ -45,10 +46,85 @@ def _load_step(path: Path) -> trimesh.Trimesh:
         return _load_trimesh(glb, shown_as=path)
 
 
+#: The most triangles a cell may hold (each part, and all together), checked before a file is expanded.
+MAX_FACES = 5_000_000
+
+
+def _stl_faces(data: bytes) -> int:
+    if len(data) >= 84:
+        n = int.from_bytes(data[80:84], "little")
+        if 84 + 50 * n == len(data):
+            return n  # binary STL: the header's count matches the file size
+    return data.count(b"facet")  # ASCII STL ("facet normal" ... "endfacet"): an upper bound
+
+
+def _header_faces(path: Path) -> int | None:
+    """Triangles a mesh file declares, read without building the mesh (None: not known this way)."""
+    suffix = path.suffix.lower()
+    if suffix in (".glb", ".gltf"):
+        return None
+    data = path.read_bytes()
+    if suffix == ".stl":
+        return _stl_faces(data)
+    if suffix == ".obj":
+        # each "f" line is a polygon of k corners: k - 2 triangles
+        total = 0
+        for line in data.splitlines():
+            if line.startswith(b"f "):
+                total += max(1, len(line.split()) - 3)
+        return total
+    if suffix == ".ply":
+        head = data[: data.find(b"end_header")] if b"end_header" in data else data[:4096]
+        for line in head.splitlines():
+            parts = line.split()
+            if len(parts) == 3 and parts[0] == b"element" and parts[1] == b"face" and parts[2].isdigit():
+                return int(parts[2])
+        return None
+    if suffix == ".off":
+        lines = [ln for ln in data.splitlines()[:20] if ln.strip() and not ln.startswith(b"#")]
+        counts = (
+            lines[0].split()[3:]
+            if lines and len(lines[0].split()) > 3
+            else (lines[1].split() if len(lines) > 1 else [])
+        )
+        return int(counts[1]) if len(counts) > 1 and counts[1].isdigit() else None
+    return None
+
+
+def _scene_faces(scene: Any) -> int:
+    """Triangles of a scene with every instance counted (before concatenation expands them)."""
+    total = 0
+    for node in scene.graph.nodes_geometry:
+        _, geometry = scene.graph[node]
+        mesh = scene.geometry.get(geometry)
+        total += len(getattr(mesh, "faces", ()))
+    return total
+
+
+def _too_many(name: str, faces: int, limit: int) -> CellError:
+    return CellError(
+        f"{name}: {faces:,} triangles is more than the limit of {limit:,} per cell; simplify or decimate the mesh first"
+    )
+
+
 def _load_trimesh(path: Path, shown_as: Path | None = None) -> trimesh.Trimesh:
     name = (shown_as or path).name
+    max_faces = MAX_FACES
     try:
+        declared = _header_faces(path)
+    except (OSError, ValueError) as err:
+        raise CellError(f"{name}: cannot be read ({err})") from err
+    if declared is not None and declared > max_faces:
+        raise _too_many(name, declared, max_faces)
+    try:
+        if path.suffix.lower() in (".glb", ".gltf"):
+            scene = trimesh.load(str(path), force="scene", process=False)
+            faces = _scene_faces(scene)
+            if faces > max_faces:
+                raise _too_many(name, faces, max_faces)
         loaded = trimesh.load(str(path), force="mesh", process=True)
+    except CellError:
+        raise
     except Exception as err:  # trimesh raises many types for broken files
         raise CellError(f"{name}: not a readable mesh ({type(err).__name__}: {err})") from err
     if not isinstance(loaded, trimesh.Trimesh):
@@ -82,6 +158,8 @@ def load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
         raise CellError(f"{p.name}: unknown mesh type {suffix!r}; use one of {', '.join(MESH_FORMATS + STEP_FORMATS)}")
     if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
         raise CellError(f"{p.name}: the mesh is empty (no triangles)")
+    if not np.any(mesh.area_faces > 0):
+        raise CellError(f"{p.name}: every triangle is degenerate (zero area); the mesh has no surface")
     if not np.all(np.isfinite(mesh.vertices)):
         raise CellError(f"{p.name}: the mesh has non-finite vertex coordinates")
     if scale != 1.0:

@@ -13,6 +13,8 @@ the force there would be safe (as the paper's uncontrolled run, stopped at 323 a
 from __future__ import annotations
 
 import io
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -80,6 +82,8 @@ class ContactSettings:
                 raise ControlError(f"{name} must be a number >= 0, got {value!r}")
         if not self.restart_force < self.max_force:
             raise ControlError(f"restart_force ({self.restart_force}) must be below max_force ({self.max_force})")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**63:
+            raise ControlError(f"seed must be a whole number from 0 to 2**63 - 1, got {self.seed!r}")
 
 
 @dataclass(frozen=True)
@@ -314,17 +318,30 @@ def tune(
     controller: str = "fuzzy-pi",
     max_evaluations: int = 80,
     seeds: tuple[int, ...] = (0, 1),
+    progress: Callable[[int, int, float], None] | None = None,
 ) -> TuneResult:
     """Search the scaling factors (Nelder-Mead on their logarithms) that minimise :func:`cost`,
-    averaged over seeded surfaces; the paper tuned them by trial and error."""
+    averaged over seeded surfaces; the paper tuned them by trial and error.
+
+    At most ``max_evaluations`` cost evaluations (1 to 10,000); ``progress(done, most, best cost)``
+    is called after each.
+    """
     from scipy.optimize import minimize
 
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) or not 1 <= max_evaluations <= 10_000:
+        raise ControlError(f"max_evaluations must be a whole number from 1 to 10000, got {max_evaluations!r}")
     st = settings or ContactSettings()
     g0 = start or Gains()
+    done = [0, math.inf]
 
     def total(logs: NDArray[np.float64]) -> float:
         g = replace(g0, k_p=float(np.exp(logs[0])), k_i=float(np.exp(logs[1])), k_x=float(np.exp(logs[2])))
-        return float(np.mean([cost(simulate(length, controller, replace(st, seed=sd), g)) for sd in seeds]))
+        value = float(np.mean([cost(simulate(length, controller, replace(st, seed=sd), g)) for sd in seeds]))
+        done[0] += 1
+        done[1] = min(done[1], value)
+        if progress is not None:
+            progress(int(done[0]), max_evaluations + 1, float(done[1]))
+        return value
 
     x0 = np.log([g0.k_p, g0.k_i, g0.k_x])
     c0 = total(x0)

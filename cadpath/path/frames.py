@@ -57,6 +57,21 @@ def _as_poses(value: Any, name: str) -> tuple[FloatArray, bool]:
     return (poses[None] if single else poses), single
 
 
+def check_rigid(poses: FloatArray, name: str) -> None:
+    """Refuse a matrix that is not a rigid motion (scaled, sheared, mirrored, or a bad last row)."""
+    rot = poses[:, :3, :3]
+    ortho = np.max(np.abs(np.einsum("nji,njk->nik", rot, rot) - np.eye(3)), axis=(1, 2), initial=0.0)
+    det = np.linalg.det(rot) if len(rot) else np.ones(0)
+    bottom = np.max(np.abs(poses[:, 3] - [0.0, 0.0, 0.0, 1.0]), axis=1, initial=0.0)
+    bad = np.flatnonzero((ortho > 1e-6) | (det < 0.0) | (bottom > 1e-12))
+    if bad.size:
+        i = int(bad[0])
+        raise GeometryError(
+            f"{name}[{i}] is not a rigid pose (rotation orthonormal to 1e-6 with det +1, last row 0 0 0 1): "
+            f"|R^T R - I| = {ortho[i]:.3g}, det R = {det[i]:.6g}, last row {_show(poses[i, 3])}"
+        )
+
+
 def invert_pose(pose: Any) -> FloatArray:
     """Inverse of a rigid pose, eq. 2: ``[R^T, -R^T p; 0, 1]``.
 
@@ -67,6 +82,7 @@ def invert_pose(pose: Any) -> FloatArray:
         ``T_b_a`` with the same shape.
     """
     poses, single = _as_poses(pose, "pose")
+    check_rigid(poses, "pose")
     rot_t = np.swapaxes(poses[:, :3, :3], 1, 2)
     out = np.zeros_like(poses)
     out[:, :3, :3] = rot_t

@@ -130,6 +130,14 @@ class NagataCurve:
 
 
 def _check_curve(curve: NagataCurve, what: str) -> None:
+    chord = float(np.linalg.norm(curve.d))
+    apex = float(np.linalg.norm(curve.c)) / 4.0  # P(eta) - chord = c (eta^2 - eta): largest at eta = 1/2
+    if apex > tol.MAX_NAGATA_BULGE * chord:
+        raise GeometryError(
+            f"{what} from {_show(curve.p1)} to {_show(curve.p2)} would bulge {apex * 1e3:.6g} mm away from its "
+            f"{chord * 1e3:.6g} mm chord (more than {tol.MAX_NAGATA_BULGE:g} chord lengths): its end normals are "
+            "nearly parallel but not quite, or do not fit the chord; add a key point between them"
+        )
     if curve.alpha > tol.MAX_NAGATA_ANGLE:
         raise GeometryError(
             f"{what} turns by {np.degrees(curve.alpha):.6g} degrees between its normals; "

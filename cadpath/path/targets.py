@@ -102,8 +102,15 @@ class Path:
         """All targets of the path, oriented, with the junction targets not duplicated."""
         positions, quats, s_all, seg_ids = [], [], [], []
         offset = 0.0
+        total = 0
         for i, seg in enumerate(self.segments):
             sample = seg.sample()
+            total += len(sample.s)
+            if total > tol.MAX_TARGETS_PER_PATH:
+                raise GeometryError(
+                    f"path {self.name!r} would have more than {tol.MAX_TARGETS_PER_PATH:,} targets "
+                    f"(reached at segment {i}); use larger steps or split the path"
+                )
             q = orient(seg.orientations, sample.key_s, sample.s)
             first = 0 if i == 0 else 1
             positions.append(sample.positions[first:])

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from cadpath.cell import Cell, Part, load_mesh
+from cadpath.cell import Cell, Part, load_mesh, meshes
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.path.frames import frame_from_points, invert_pose
@@ -78,6 +78,12 @@ class Project:
                 except CadpathError as err:
                     raise ProjectError(f"cell[{i}] ({part.name!r}): {err}") from err
                 parts.append(Part(part.name, mesh, np.asarray(part.pose, dtype=np.float64)))
+                total = sum(len(p.mesh.faces) for p in parts)
+                if total > meshes.MAX_FACES:
+                    raise ProjectError(
+                        f"cell[{i}] ({part.name!r}): the cell would hold {total:,} triangles, more than the limit "
+                        f"of {meshes.MAX_FACES:,}; simplify the meshes"
+                    )
             self._cell = Cell(parts)
         return self._cell
 

@@ -52,14 +52,23 @@ def migrate(data: dict[str, Any], source: str) -> dict[str, Any]:
     version = data.get("version")
     if version == 0:
         data = json.loads(json.dumps(data))
-        for path in data.get("paths", []):
-            for seg in path.get("segments", []):
+        paths = data.get("paths", [])
+        for i, path in enumerate(paths if isinstance(paths, list) else []):
+            segments = path.get("segments", []) if isinstance(path, dict) else []
+            for j, seg in enumerate(segments if isinstance(segments, list) else []):
+                if not isinstance(seg, dict):
+                    continue  # validation names it
                 if "type" in seg:
                     seg["kind"] = seg.pop("type")
                 if seg.get("kind") == "circular":
                     seg["kind"] = "arc"
                 if "step_mm" in seg:
-                    seg["step"] = float(seg.pop("step_mm")) / 1000.0
+                    step = seg.pop("step_mm")
+                    if isinstance(step, bool) or not isinstance(step, (int, float)):
+                        raise ProjectError(
+                            f"{source}: paths[{i}].segments[{j}].step_mm: must be a number of millimetres, got {_short(step)}"
+                        )
+                    seg["step"] = float(step) / 1000.0
         data["version"] = 1
     return data
 
@@ -93,20 +102,39 @@ def parse_project(data: Any, source: str = "project") -> ProjectDoc:
     return doc
 
 
-def read_project(path: str | Path) -> ProjectDoc:
-    """Read and validate a project file."""
-    p = Path(path)
+#: The largest project file read [bytes]; meshes live in their own files.
+MAX_PROJECT_BYTES = 64 * 1024 * 1024
+
+
+def decode_json(text: str, source: str) -> Any:
+    """JSON text decoded, with every way it can fail as a :class:`ProjectError` naming ``source``."""
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ProjectError(f"{p}: no such project file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ProjectError(f"{p}: cannot be read ({err})") from err
-    try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as err:
-        raise ProjectError(f"{p.name}: not valid JSON: {err.msg} at line {err.lineno}, column {err.colno}") from None
-    return parse_project(data, p.name)
+        raise ProjectError(f"{source}: not valid JSON: {err.msg} at line {err.lineno}, column {err.colno}") from None
+    except RecursionError:
+        raise ProjectError(f"{source}: the JSON is nested too deeply to be a project") from None
+    except ValueError as err:  # e.g. an integer of thousands of digits
+        raise ProjectError(f"{source}: not a usable JSON document ({err})") from None
+
+
+def read_project(path: str | Path) -> ProjectDoc:
+    """Read and validate a project file (a regular file of at most 64 MB)."""
+    try:
+        p = Path(path)
+        if not p.exists():
+            raise ProjectError(f"{p}: no such project file")
+        if not p.is_file():
+            raise ProjectError(f"{p}: not a regular file (a folder, device or pipe); give a project .json file")
+        size = p.stat().st_size
+        if size > MAX_PROJECT_BYTES:
+            raise ProjectError(f"{p}: {size / 1e6:.0f} MB is too large for a project file (at most 64 MB)")
+        text = p.read_text(encoding="utf-8")
+    except ProjectError:
+        raise
+    except (OSError, UnicodeDecodeError, ValueError, RuntimeError) as err:  # ValueError: a NUL in the name
+        raise ProjectError(f"{path!r}: cannot be read ({err})") from err
+    return parse_project(decode_json(text, p.name), p.name)
 
 
 def dump_project(doc: ProjectDoc) -> str:
@@ -210,8 +238,11 @@ def resolve_mesh(folder: str | Path, mesh: str) -> Path:
     rel = PurePosixPath(mesh.replace("\\", "/"))
     if rel.is_absolute() or (len(mesh) > 1 and mesh[1] == ":"):
         raise ProjectError(f"mesh path {mesh!r} is absolute; give it relative to the project file")
-    root = Path(folder).resolve()
-    full = (root / Path(*rel.parts)).resolve()
+    try:
+        root = Path(folder).resolve()
+        full = (root / Path(*rel.parts)).resolve()
+    except (OSError, RuntimeError, ValueError) as err:  # a symlink loop, a NUL in the name
+        raise ProjectError(f"mesh path {mesh!r} cannot be resolved ({err})") from None
     if not full.is_relative_to(root):
         raise ProjectError(f"mesh path {mesh!r} leaves the project folder; keep meshes inside it")
     return full

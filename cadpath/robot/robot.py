@@ -15,9 +15,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from cadpath.checks import FloatArray, _show, as_array
+from cadpath.checks import FloatArray, as_array
 from cadpath.errors import GeometryError
-from cadpath.path.frames import invert_pose
+from cadpath.path.frames import check_rigid, invert_pose
 from cadpath.robot import ur_ik
 from cadpath.robot.controller import T_BASE_LINK_CONTROLLER
 from cadpath.robot.kinematics import Chain
@@ -47,17 +47,7 @@ def check_poses(value: Any, name: str = "poses") -> FloatArray:
     arr = np.asarray(value, dtype=np.float64) if isinstance(value, (list, tuple, np.ndarray)) else value
     single = isinstance(arr, np.ndarray) and arr.ndim == 2
     poses = as_array(arr, name, (4, 4))[None] if single else as_array(arr, name, (None, 4, 4))
-    rot = poses[:, :3, :3]
-    ortho = np.max(np.abs(np.einsum("nji,njk->nik", rot, rot) - np.eye(3)), axis=(1, 2), initial=0.0)
-    det = np.linalg.det(rot) if len(rot) else np.ones(0)
-    bottom = np.max(np.abs(poses[:, 3] - [0.0, 0.0, 0.0, 1.0]), axis=1, initial=0.0)
-    bad = np.flatnonzero((ortho > 1e-6) | (det < 0.0) | (bottom > 1e-12))
-    if bad.size:
-        i = int(bad[0])
-        raise GeometryError(
-            f"{name}[{i}] is not a rigid pose (rotation orthonormal to 1e-6 with det +1, last row 0 0 0 1): "
-            f"|R^T R - I| = {ortho[i]:.3g}, det R = {det[i]:.6g}, last row {_show(poses[i, 3])}"
-        )
+    check_rigid(poses, name)
     return poses
 
 
