@@ -226,3 +226,63 @@ def test_pinned_configuration_and_calibrated_export(state):
         state.export_files(ExportOptions("urscript", path="seam", taught_mm=bad))
     with pytest.raises(StudioError, match=r"\+1, -1 or 0"):
         state.set_config(elbow=2)
+
+
+def test_recovery_is_offered_kept_until_chosen_and_removed_by_save(tmp_path):
+    import os
+
+    shutil.copytree(DEMO, tmp_path / "demo")
+    project = tmp_path / "demo" / "project.json"
+    first = StudioState.open(project)
+    assert first.offered_recovery is None
+    first.set_robot(base=np.array([[1, 0, 0, 0.05], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
+    unsaved = first.recovery_path.read_text()
+    stamp = project.stat().st_mtime + 5
+    os.utime(first.recovery_path, (stamp, stamp))
+    # the next session: the unsaved work is offered, and nothing overwrites it before the choice
+    second = StudioState.open(project)
+    assert second.offered_recovery == first.recovery_path and second.recovery_time()
+    with pytest.raises(StudioError, match="restore or discard it first"):
+        second.new_path("p2")
+    with pytest.raises(StudioError, match="restore or discard"):
+        second.save()
+    assert second.recovery_path.read_text() == unsaved
+    second.resolve_recovery(restore=True)
+    assert np.asarray(second.doc.robot.base)[0, 3] == pytest.approx(0.05)
+    second.save()
+    assert not second.recovery_path.exists() and read_project(project) == second.doc
+    # discarding removes the file and keeps the saved project
+    second.set_robot(base=np.eye(4))
+    later = project.stat().st_mtime + 10
+    os.utime(second.recovery_path, (later, later))
+    third = StudioState.open(project)
+    assert third.offered_recovery is not None
+    third.resolve_recovery(restore=False)
+    assert not third.recovery_path.exists()
+    assert np.asarray(third.doc.robot.base)[0, 3] == pytest.approx(0.05)
+
+
+def test_refused_upload_leaves_the_document_byte_identical(state):
+    before = state.project_json()
+    data = json.loads(before)
+    data["cell"][0]["mesh"] = "../../outside.stl"
+    with pytest.raises(CadpathError, match="leaves the project folder"):
+        state.load_json(json.dumps(data), "evil.json")
+    data["cell"][0]["mesh"] = "meshes/missing.stl"
+    with pytest.raises(CadpathError, match="no such mesh file"):
+        state.load_json(json.dumps(data), "missing.json")
+    assert state.project_json() == before
+    # an opened project is saved only under a name the user gives
+    state.load_json(before, "copy.json")
+    with pytest.raises(StudioError, match="use Save as"):
+        state.save()
+    saved = state.save("copy.json")
+    assert saved.name == "copy.json" and read_project(saved) == state.doc
+
+
+def test_an_edit_that_cannot_be_autosaved_is_not_applied(state, tmp_path):
+    before = state.project_json()
+    state.recovery_path = tmp_path / "no-such-folder" / "project.recovery.json"
+    with pytest.raises(StudioError, match="the edit is not applied"):
+        state.new_path("p2")
+    assert state.project_json() == before and state.history == []

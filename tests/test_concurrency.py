@@ -1,0 +1,166 @@
+"""The studio under concurrent edits from several clients, driven with viser's own websocket
+message protocol (msgpack ``GuiUpdateMessage``), and who may connect at all."""
+
+from __future__ import annotations
+
+import shutil
+import threading
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import pytest
+import viser
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import connect
+
+from app.state import StudioState
+from app.studio import Studio
+
+from .test_studio_browser import free_port, wait_for
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Client:
+    """A websocket client speaking viser's protocol; a thread drains what the server sends."""
+
+    def __init__(self, port: int, origin: str | None = None, host: str = "127.0.0.1") -> None:
+        self.ws = connect(
+            f"ws://{host}:{port}",
+            subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+            origin=origin if origin is not None else f"http://127.0.0.1:{port}",  # type: ignore[arg-type]
+            max_size=None,
+        )
+        self.received = 0
+        self._drain = threading.Thread(target=self._run, daemon=True)
+        self._drain.start()
+        # the server counts a client (and runs its callbacks) after its first camera message
+        camera = {
+            "type": "ViewerCameraMessage",
+            "wxyz": (1.0, 0.0, 0.0, 0.0),
+            "position": (1.0, -0.7, 0.7),
+            "fov": 1.0,
+            "near": 0.01,
+            "far": 100.0,
+            "image_height": 600,
+            "image_width": 800,
+            "look_at": (0.4, 0.0, 0.1),
+            "up_direction": (0.0, 0.0, 1.0),
+        }
+        self.ws.send(msgspec.msgpack.encode(camera))
+
+    def _run(self) -> None:
+        try:
+            for _ in self.ws:
+                self.received += 1
+        except Exception:
+            pass
+
+    def update(self, handle, value) -> None:
+        message = {"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": value}}
+        self.ws.send(msgspec.msgpack.encode(message))
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+@pytest.fixture
+def studio(tmp_path):
+    folder = tmp_path / "demo"
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    s = Studio(StudioState.open(folder / "project.json"), host="127.0.0.1", port=free_port())
+    errors: list[str] = []
+    original = s._notify
+
+    def notify(client, title, body, color):
+        if title == "Internal error":
+            errors.append(body)
+        original(client, title, body, color)
+
+    s._notify = notify  # type: ignore[method-assign]
+    s.internal_errors = errors  # type: ignore[attr-defined]
+    yield s
+    s.server.stop()
+
+
+def _wait_idle(studio, timeout=120.0):
+    """Wait until the callbacks queued on viser's thread pool have run."""
+    done = threading.Event()
+    studio.server.gui._thread_executor.submit(done.set)
+    assert done.wait(timeout)
+    with studio.state.lock:
+        pass
+
+
+def test_two_clients_editing_concurrently_lose_nothing(studio):
+    port = studio.server.get_port()
+    a, b = Client(port), Client(port)
+    wait_for(lambda: len(studio.server.get_clients()) == 2, what="both clients to be counted")
+    paths0 = len(studio.state.doc.paths)
+    clicks, last_x = 0, None
+    end = time.time() + 20.0
+    k = 0
+    while time.time() < end:  # each client: 2 edits per second
+        x = float(-400 + k)
+        a.update(studio.base_xyz, (x, 0.0, 0.0))
+        last_x = x
+        b.update(studio.new_path, True)
+        clicks += 1
+        k += 1
+        time.sleep(0.5)
+    _wait_idle(studio)
+    assert len(studio.state.doc.paths) == paths0 + clicks  # every New path applied
+    assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
+    # a burst from one client: 100 edits per second for 5 s; the last value wins
+    end = time.time() + 5.0
+    sent = 0
+    while time.time() < end:
+        x = float(-300 - (sent % 97))
+        a.update(studio.base_xyz, (x, 0.0, 0.0))
+        last_x = x
+        sent += 1
+        time.sleep(0.01)
+    _wait_idle(studio)
+    assert sent > 300
+    assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
+    assert studio.internal_errors == []
+    assert studio.state.project_json() == Path(studio.state.recovery_path).read_text()  # autosaved as shown
+    a.close()
+    b.close()
+
+
+def test_foreign_origins_and_hosts_are_refused(studio):
+    port = studio.server.get_port()
+    ok = Client(port)
+    wait_for(lambda: ok.received > 0, what="the served origin to get messages")
+    ok.close()
+    for origin in ("https://evil.example", f"http://127.0.0.1:{port + 1}", "null"):
+        with pytest.raises(InvalidStatus) as refused:
+            Client(port, origin=origin)
+        assert refused.value.response.status_code == 403
+    page = urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10)
+    assert page.status == 200
+    for headers in ({"Host": f"evil.example:{port}"}, {"Origin": "https://evil.example"}):
+        request = urllib.request.Request(f"http://127.0.0.1:{port}/", headers=headers)
+        with pytest.raises(urllib.error.HTTPError) as err:
+            urllib.request.urlopen(request, timeout=10)
+        assert err.value.code == 403
+    assert any("evil.example" in r for r in studio.access.refused)
+
+
+def test_a_token_is_needed_off_loopback():
+    from app.access import policy_for
+
+    policy = policy_for("0.0.0.0")
+    assert policy.token and len(policy.token) >= 24
+    port = 8123
+    good = {"Host": f"127.0.0.1:{port}"}
+    assert policy.check(good, "/", port)[0] is not None  # no token
+    assert policy.check(good, f"/?token={policy.token}", port) == (None, True)
+    assert policy.check({**good, "Cookie": f"cadpath_token={policy.token}"}, "/", port) == (None, False)
+    assert policy.check({**good, "Cookie": "cadpath_token=wrong"}, "/", port)[0] is not None
+    assert policy_for("127.0.0.1").token is None
