@@ -44,3 +44,12 @@ MAX_NAGATA_BULGE = 1.0
 
 #: The largest number of targets one path may produce (all its segments together).
 MAX_TARGETS_PER_PATH = 2_000_000
+
+#: Slack of the closed-form IK's domain tests (arccos arguments of q5 and q3, the shoulder cylinder
+#: rho >= d4, relative to the lengths involved): poses exactly on a boundary (q5 = 0, the arm
+#: stretched, the wrist centre on the cylinder) must not be lost to rounding. A branch found this
+#: way is still verified by forward kinematics to 1e-9.
+IK_DOMAIN = 1e-9
+
+#: A joint this far past its limit still counts as within it [rad] (a pose at the limit, rounded).
+JOINT_LIMIT = 1e-9

@@ -105,11 +105,15 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
     end = time.time() + 20.0
     k = 0
     while time.time() < end:  # each client: 2 edits per second
-        x = float(-400 + k)
-        a.update(studio.base_xyz, (x, 0.0, 0.0))
-        last_x = x
-        b.update(studio.new_path, True)
-        clicks += 1
+        if k % 2:  # the robot's base (a value: the last wins)
+            x = float(-400 + k)
+            a.update(studio.base_xyz, (x, 0.0, 0.0))
+            last_x = x
+            b.update(studio.new_path, True)  # a new path each time: none may be lost
+            clicks += 1
+        else:  # the seam's step: its surface-oriented targets query the cell's spatial index
+            b.update(studio.path_select, "seam")
+            a.update(studio.step_mm, 4.0 + 0.01 * k)
         k += 1
         time.sleep(0.5)
     _wait_idle(studio)
@@ -164,3 +168,30 @@ def test_a_token_is_needed_off_loopback():
     assert policy.check({**good, "Cookie": f"cadpath_token={policy.token}"}, "/", port) == (None, False)
     assert policy.check({**good, "Cookie": "cadpath_token=wrong"}, "/", port)[0] is not None
     assert policy_for("127.0.0.1").token is None
+
+
+def test_an_oversized_upload_is_refused_when_announced(studio):
+    port = studio.server.get_port()
+    c = Client(port)
+    wait_for(lambda: len(studio.server.get_clients()) == 1, what="the client to be counted")
+    start = {
+        "type": "FileTransferStartUpload",
+        "source_component_uuid": studio.upload_mesh._impl.uuid,
+        "transfer_uuid": "t1",
+        "filename": "huge.stl",
+        "mime_type": "model/stl",
+        "part_count": 1000,
+        "size_bytes": 60 * 1024 * 1024,
+    }
+    c.ws.send(msgspec.msgpack.encode(start))
+    part = {
+        "type": "FileTransferPart",
+        "source_component_uuid": studio.upload_mesh._impl.uuid,
+        "transfer_uuid": "t1",
+        "part_index": 0,
+        "content": b"x" * 1000,
+    }
+    c.ws.send(msgspec.msgpack.encode(part))
+    wait_for(lambda: "over the upload limit" in studio.status_text, what="the refusal")
+    assert studio.server.gui._current_file_upload_states == {}  # nothing buffered
+    c.close()

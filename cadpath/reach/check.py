@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, as_array
 from cadpath.errors import GeometryError
 from cadpath.path.targets import Targets
@@ -192,7 +193,7 @@ def check_reachability(
             detail[k] = f"reachable only in configurations other than the pinned {dict(config or {})}"
     names = ("wrist", "elbow", "shoulder")
     todo = has.copy()
-    for k in np.flatnonzero(todo & (margin < 0)):
+    for k in np.flatnonzero(todo & (margin < -tol.JOINT_LIMIT)):
         j = int(np.argmin(np.minimum(q[k] - robot.lower, robot.upper - q[k])))
         reason[k], detail[k] = (
             "joint_limit",

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, as_array
 from cadpath.errors import GeometryError
 from cadpath.path.frames import check_rigid, invert_pose
@@ -184,19 +185,34 @@ class Robot:
     def _resolve_wrist_singular(
         self, dh_pose: FloatArray, qs: FloatArray, solved: NDArray[np.bool_]
     ) -> tuple[FloatArray, NDArray[np.bool_]]:
-        """At sin q5 = 0 only q4 + q6 is determined; take q6 from the neighbouring target instead of 0.
+        """At sin q5 = 0 the pose fixes only q4 + q6 (or q4 - q6), but q6 also moves the wrist's d5
+        offset round the common axis, so it decides whether the forearm can close: choose, per
+        branch, the q6 nearest the neighbouring target's (continuity) for which the arm closes.
 
-        Targets of a path are neighbours in the batch, so this keeps the wrist continuous through
-        an exact wrist singularity (and finds branches that q6 = 0 would miss).
+        Candidates are the hint plus offsets of up to 180 degrees in 2.5 degree steps, nearest
+        first; every one is verified by forward kinematics afterwards like any branch.
         """
         singular = np.abs(np.sin(qs[4])) < 1e-10  # (8, N)
         cols = np.flatnonzero(singular.any(axis=0))
         n = qs.shape[2]
-        if cols.size == 0 or n < 2:
+        if cols.size == 0:
             return qs, solved
-        neighbour = np.where(cols > 0, cols - 1, cols + 1)
-        hint = qs[5][:, neighbour].reshape(2, 2, 2, -1)[:, :, 0]  # q6 per shoulder, wrist
-        q_fix, ok_fix = ur_ik.solve(self.dh, dh_pose[cols, :3, :3], dh_pose[cols, :3, 3], hint)
+        if n > 1:
+            neighbour = np.where(cols > 0, cols - 1, cols + 1)
+            hint = qs[5][:, neighbour].reshape(2, 2, 2, -1)[:, :, 0]  # q6 per shoulder, wrist
+        else:
+            hint = np.zeros((2, 2, 1))
+        steps = np.radians(2.5) * np.arange(1, 73)
+        offsets = np.concatenate([[0.0], np.ravel(np.column_stack([steps, -steps]))])[:-1]  # nearest first
+        k, m = len(offsets), cols.size
+        tiled = np.tile(cols, k)
+        hints = (hint[:, :, None, :] + offsets[None, None, :, None]).reshape(2, 2, k * m)
+        q_all, ok_all = ur_ik.solve(self.dh, dh_pose[tiled, :3, :3], dh_pose[tiled, :3, 3], hints)
+        q_all = q_all.reshape(6, 8, k, m)
+        ok_all = ok_all.reshape(8, k, m)
+        first = np.argmax(ok_all, axis=1)  # (8, M): the nearest candidate that closes
+        q_fix = np.take_along_axis(q_all, first[None, :, None, :], axis=2)[:, :, 0]
+        ok_fix = np.take_along_axis(ok_all, first[:, None, :], axis=1)[:, 0]
         use = singular[:, cols]
         qs[:, :, cols] = np.where(use[None], q_fix, qs[:, :, cols])
         solved[:, cols] = np.where(use, ok_fix, solved[:, cols])
@@ -216,10 +232,11 @@ class Robot:
         """Representatives of ``q`` (..., 6) modulo 2 pi within the limits, nearest 0; and which all fit."""
         if np.all(self.lower <= -np.pi) and np.all(self.upper >= np.pi) and np.all(np.abs(q) <= np.pi):
             return q, np.ones(q.shape[:-1], dtype=bool)
-        fits = (q >= self.lower) & (q <= self.upper)
+        lo, hi = self.lower - tol.JOINT_LIMIT, self.upper + tol.JOINT_LIMIT
+        fits = (q >= lo) & (q <= hi)
         up, down = q + 2 * np.pi, q - 2 * np.pi
-        fits_up = (up >= self.lower) & (up <= self.upper)
-        fits_down = (down >= self.lower) & (down <= self.upper)
+        fits_up = (up >= lo) & (up <= hi)
+        fits_down = (down >= lo) & (down <= hi)
         out = np.where(fits, q, np.where(fits_up & ((np.abs(up) <= np.abs(down)) | ~fits_down), up, down))
         ok = fits | fits_up | fits_down
         return out, np.all(ok, axis=-1)

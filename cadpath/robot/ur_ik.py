@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from cadpath import tolerances as tol
 from cadpath.checks import FloatArray
 from cadpath.robot.models import URParameters
 
@@ -38,6 +39,14 @@ def branch_index(shoulder: int, wrist: int, elbow: int) -> int:
 def solve(
     dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float | FloatArray = 0.0
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """All IK branches of flange poses in the DH base frame (see :func:`solve_with_reach`)."""
+    q, solved, _ = solve_with_reach(dh, rot, pos, q6_hint)
+    return q, solved
+
+
+def solve_with_reach(
+    dh: URParameters, rot: FloatArray, pos: FloatArray, q6_hint: float | FloatArray = 0.0
+) -> tuple[FloatArray, NDArray[np.bool_], FloatArray]:
     """All IK branches of flange poses in the DH base frame.
 
     Args:
@@ -48,8 +57,10 @@ def solve(
             target, shape (2, 2, N).
 
     Returns:
-        ``(q (6, 8, N) [rad] wrapped to (-pi, pi], solved (8, N))``, joint-major and branch-major
-        so that batches stay contiguous; unsolved branches hold meaningless numbers.
+        ``(q (6, 8, N) [rad] wrapped to (-pi, pi], solved (8, N), reach (2, 2, N) [m])``,
+        joint-major and branch-major so that batches stay contiguous; unsolved branches hold
+        meaningless numbers. ``reach`` is the distance from the shoulder (joint 2) to the wrist
+        (joint 4) per shoulder and wrist choice, which the forearm triangle must span.
     """
     n = rot.shape[0]
     r = np.moveaxis(rot, 0, -1)  # (3, 3, N)
@@ -57,13 +68,13 @@ def solve(
     # wrist centre p05 = p06 - d6 z6
     p05x, p05y = p[0] - dh.d6 * r[0, 2], p[1] - dh.d6 * r[1, 2]
     rho = np.hypot(p05x, p05y)
-    ok1 = rho >= abs(dh.d4)
+    ok1 = rho >= abs(dh.d4) * (1.0 - tol.IK_DOMAIN)
     phi = np.arccos(np.clip(dh.d4 / np.where(rho > 0, rho, 1.0), -1.0, 1.0))
     psi = np.arctan2(p05y, p05x)
     q1 = np.stack([psi + phi, psi - phi]) + np.pi / 2  # (2, N)
     s1, c1 = np.sin(q1), np.cos(q1)
     arg5 = (p[0] * s1 - p[1] * c1 - dh.d4) / dh.d6
-    ok5 = np.abs(arg5) <= 1.0 + 1e-12
+    ok5 = np.abs(arg5) <= 1.0 + tol.IK_DOMAIN
     s1b, c1b = s1[:, None], c1[:, None]
     num_y = -r[0, 1] * s1 + r[1, 1] * c1  # = sin(q5) sin(q6)
     num_x = r[0, 0] * s1 - r[1, 0] * c1  # = sin(q5) cos(q6)
@@ -110,7 +121,7 @@ def solve(
     p13 = p14 - dh.d4 * r14_c1  # origin of frame 3 in frame 1: T_1_4 (0, -d4, 0)
     dist2 = p13[0] ** 2 + p13[1] ** 2
     arg3 = (dist2 - dh.a2**2 - dh.a3**2) / (2.0 * dh.a2 * dh.a3)
-    ok3 = np.abs(arg3) <= 1.0 + 1e-12
+    ok3 = np.abs(arg3) <= 1.0 + tol.IK_DOMAIN
     acos3 = np.arccos(np.clip(arg3, -1.0, 1.0))
     q3 = np.stack([acos3, -acos3], axis=2)  # (2, 2, 2, N)
     s3, c3 = np.sin(q3), np.cos(q3)
@@ -126,7 +137,7 @@ def solve(
     out[4] = q5[:, :, None]
     out[5] = q6[:, :, None]
     solved = np.broadcast_to(ok1 & ok5[:, None, None, :] & ok3[:, :, None, :], shape).reshape(8, n)
-    return out.reshape(6, 8, n), solved
+    return out.reshape(6, 8, n), solved, np.sqrt(dist2)
 
 
 def wrap(angle: FloatArray) -> FloatArray:
@@ -146,15 +157,25 @@ def explain(dh: URParameters, rot: FloatArray, pos: FloatArray) -> str:
     _, solved = solve(dh, rot[None], pos[None])
     if solved.any():
         return "a branch exists but its forward kinematics does not reproduce the pose to 1e-9"
-    phi, psi = np.arccos(abs(dh.d4) / rho), np.arctan2(p05[1], p05[0])
-    reach_lo, reach_hi = abs(abs(dh.a2) - abs(dh.a3)), abs(dh.a2) + abs(dh.a3)
-    for q1 in (psi + phi + np.pi / 2, psi - phi + np.pi / 2):
+    p05_ok = rho >= abs(dh.d4) * (1.0 - tol.IK_DOMAIN)
+    reach_lo, reach_hi = abs(abs(dh.a2) - abs(dh.a3)), abs(abs(dh.a2) + abs(dh.a3))
+    phi = np.arccos(min(1.0, abs(dh.d4) / rho)) if p05_ok else 0.0
+    psi = np.arctan2(p05[1], p05[0])
+    _, _, reach = solve_with_reach(dh, rot[None], pos[None])
+    feasible = []
+    for s_idx, q1 in enumerate((psi + phi + np.pi / 2, psi - phi + np.pi / 2)):
         arg5 = (pos[0] * np.sin(q1) - pos[1] * np.cos(q1) - dh.d4) / dh.d6
-        if abs(arg5) <= 1.0:
-            # the wrist orientation is feasible: the forearm triangle does not close
-            p1 = np.array([pos[0] * np.cos(q1) + pos[1] * np.sin(q1), pos[2] - dh.d1])
-            return (
-                f"out of reach: the wrist is about {np.linalg.norm(p1) * 1e3:.0f} mm from the shoulder, the arm spans "
-                f"{reach_lo * 1e3:.0f} to {reach_hi * 1e3:.0f} mm"
-            )
+        if abs(arg5) <= 1.0 + tol.IK_DOMAIN:
+            feasible += [float(r) for r in reach[s_idx, :, 0]]
+    if feasible:
+        # the wrist orientation is feasible: the forearm triangle does not close
+        def miss(r: float) -> float:
+            return max(reach_lo - r, r - reach_hi, 0.0)
+
+        best = min(feasible, key=miss)
+        side = "beyond" if best > reach_hi else "inside"
+        return (
+            f"out of reach: the wrist centre (joint 4) is {best * 1e3:.1f} mm from the shoulder (joint 2), "
+            f"{side} the {reach_lo * 1e3:.1f} to {reach_hi * 1e3:.1f} mm the arm spans"
+        )
     return "the tool orientation cannot be reached at this position (the wrist cannot point the flange there)"
