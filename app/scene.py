@@ -9,6 +9,7 @@ import numpy as np
 import viser
 
 from app.state import StudioState, colors_for
+from app.state.colors import REASON_COLORS
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 
 #: Most orientation triads drawn per path; more targets are subsampled evenly.
@@ -36,6 +37,10 @@ class SceneView:
         self.key_nodes: list[Any] = []
         self.keys_key: str | None = None
         self.gizmo: Any = None
+        self.ghosts: dict[str, Any] = {}
+        """A see-through robot per failure reason, in the reason's colour (loaded when first needed)."""
+        self.ghost_frames: dict[str, Any] = {}
+        self.failure_nodes: dict[str, Any] = {}
         self.selected_key: tuple[str, int, int] | None = None
         self.on_key_moved: Any = None
         scene = server.scene
@@ -190,7 +195,9 @@ class SceneView:
 
     # -- robot -------------------------------------------------------------------------------
 
-    def draw_robot(self, q: np.ndarray | None = None) -> None:
+    def draw_robot(self, q: np.ndarray | None = None, failure: tuple[str, str, np.ndarray] | None = None) -> None:
+        """The robot at joints ``q``; with ``failure`` = (reason, text, target position) it is shown
+        ghosted in the reason's colour, with the reason as a label at the target."""
         r = self.state.doc.robot
         key = r.model
         wxyz, pos = _wxyz_pos(np.asarray(r.base))
@@ -198,13 +205,44 @@ class SceneView:
             if self.urdf is not None:
                 self.urdf.remove()
                 self.robot_frame.remove()
+            for ghost in self.ghosts.values():
+                ghost.remove()
+            for frame in self.ghost_frames.values():
+                frame.remove()
+            self.ghosts, self.ghost_frames = {}, {}
             self.robot_frame = self.server.scene.add_frame("/robot", wxyz=wxyz, position=pos, show_axes=False)
             self.urdf = _load_urdf(self.server, r.model)
             self.robot_key = key
         self.robot_frame.wxyz, self.robot_frame.position = wxyz, pos
-        if q is not None:
-            self.urdf.update_cfg(np.asarray(q, dtype=np.float64))
-            self._draw_tool(np.asarray(q, dtype=np.float64))
+        if "/failure" in self.failure_nodes:
+            self.failure_nodes.pop("/failure").remove()
+        shown = failure[0] if failure is not None else None
+        self.urdf.show_visual = shown is None
+        for reason, ghost in self.ghosts.items():
+            ghost.show_visual = reason == shown
+        if q is None:
+            return
+        qq = np.asarray(q, dtype=np.float64)
+        if failure is None:
+            self.urdf.update_cfg(qq)
+        else:
+            reason, text, target = failure
+            if reason not in self.ghosts:
+                rgb = REASON_COLORS.get(reason, (200, 0, 0))
+                self.ghost_frames[reason] = self.server.scene.add_frame(
+                    f"/ghost_{reason}", wxyz=wxyz, position=pos, show_axes=False
+                )
+                self.ghosts[reason] = _load_urdf(
+                    self.server, r.model, f"/ghost_{reason}", (rgb[0] / 255, rgb[1] / 255, rgb[2] / 255, 0.45)
+                )
+                self.ghosts[reason].show_visual = True
+            self.ghost_frames[reason].wxyz, self.ghost_frames[reason].position = wxyz, pos
+            self.ghosts[reason].update_cfg(qq)
+            rgb = REASON_COLORS.get(reason, (200, 0, 0))
+            node = self.server.scene.add_icosphere("/failure", radius=0.006, color=rgb, position=np.asarray(target))
+            self.server.scene.add_label("/failure/label", text, position=(0.0, 0.0, 0.02))
+            self.failure_nodes["/failure"] = node
+        self._draw_tool(qq)
 
     def _draw_tool(self, q: np.ndarray) -> None:
         """A cylinder from the flange to the TCP, and the TCP's triad."""
@@ -233,9 +271,8 @@ class SceneView:
         self.draw_paths()
 
 
-def _load_urdf(server: viser.ViserServer, model: str) -> Any:
+def _urdf_model(model: str) -> Any:
     import yourdfpy
-    from viser.extras import ViserUrdf
 
     from cadpath.robot.models import share_dir, spec
 
@@ -246,4 +283,10 @@ def _load_urdf(server: viser.ViserServer, model: str) -> Any:
         load_meshes=True,
         build_scene_graph=True,
     )
-    return ViserUrdf(server, urdf, root_node_name="/robot")
+    return urdf
+
+
+def _load_urdf(server: viser.ViserServer, model: str, root: str = "/robot", color: Any = None) -> Any:
+    from viser.extras import ViserUrdf
+
+    return ViserUrdf(server, _urdf_model(model), root_node_name=root, mesh_color_override=color)

@@ -194,6 +194,7 @@ class Studio:
             self.color_mode = gui.add_dropdown("Colour by", COLOR_MODES, initial_value="segment kind")
             self.legend = gui.add_markdown("")
             self.stats_md = gui.add_markdown("")
+            self.failing = gui.add_dropdown("Failing targets", ("(none)",), hint="choose one to move the robot there")
             self.plot = gui.add_uplot(
                 data=(np.zeros(2), np.zeros(2)),
                 series=(
@@ -315,6 +316,7 @@ class Studio:
         for pin_handle in (self.pin_shoulder, self.pin_elbow, self.pin_wrist):
             pin_handle.on_update(g(self._on_pin))
         self.scrub.on_update(g(self._on_scrub))
+        self.failing.on_update(g(self._on_failing))
         self.export_button.on_click(g(self._on_export))
         self.export_approach.on_update(g(self._on_approach))
         self.sim_run.on_click(g(self._on_simulate))
@@ -385,8 +387,31 @@ class Studio:
 
     def _on_scrub(self, event: Any) -> None:
         if self.q_path is not None and len(self.q_path):
-            i = int(np.clip(self.scrub.value, 0, len(self.q_path) - 1))
-            self.view.draw_robot(self.q_path[i])
+            self._show_target(int(np.clip(self.scrub.value, 0, len(self.q_path) - 1)))
+
+    def _show_target(self, i: int) -> None:
+        """The robot at target i: solid where the target is ok, ghosted in the reason's colour where not."""
+        name = self.state.selected_path
+        if name is None:
+            return
+        report = self.state.reach(name, compute=False)
+        if report is None or i >= len(report):
+            return
+        failure = None
+        if not report.ok[i]:
+            d = self.state.derived(name)
+            target = d.targets.positions[i] if d is not None else np.zeros(3)
+            failure = (str(report.reason[i]), f"target {i}: {report.reason[i]}", target)
+            self._set_status(f"target {i}: {report.reason[i]}: {report.detail[i]}")
+        self.view.draw_robot(report.q[i], failure)
+
+    def _on_failing(self, event: Any) -> None:
+        choice = str(self.failing.value)
+        if not choice.startswith("target "):
+            return
+        i = int(choice.split()[1].rstrip(":"))
+        self.scrub.value = i  # type: ignore[misc]  # viser's slider setter is untyped
+        self._show_target(i)
 
     def _on_key_moved(self, key: tuple[str, int, int], position: np.ndarray) -> None:
         try:
@@ -616,7 +641,11 @@ class Studio:
         self.q_path = report.q
         self.scrub.max = max(1, len(report) - 1)
         i = int(np.clip(self.scrub.value, 0, len(report) - 1))
-        self.view.draw_robot(report.q[i])
+        self._show_target(i)
+        bad = report.failing[:200]
+        options = tuple(f"target {k}: {report.reason[k]}" for k in bad) or ("(none)",)
+        if tuple(self.failing.options) != options:
+            self.failing.options = options
         text = report.summary(max_rows=15).replace("\n", "  \n")
         self.reach_md.content = text
 

@@ -245,3 +245,31 @@ def test_simulation_panel_runs_and_replays(page, studio):
     assert studio.replay_slider.value == k  # paused
     page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/sim/force']", timeout=10000)
     screenshot(page, "04_simulation_replay.png")
+
+
+def test_failing_target_shows_a_ghost_robot_with_the_reason(page, studio):
+    with studio.state.lock:
+        studio.state.select("seam")
+        studio.state.set_robot(base=np.array([[1, 0, 0, -0.3], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
+    page.get_by_role("tab", name="Robot").click()
+    page.get_by_role("button", name="Check reachability").click()
+    wait_for(lambda: "reachability of 'seam'" in studio.status_text, what="the reachability check")
+    report = studio.state.reach("seam")
+    last = int(report.failing[-1])
+    page.get_by_role("tab", name="Targets").click()
+    choose(page, "Failing targets", f"target {last}: {report.reason[last]}")
+    wait_for(lambda: int(studio.scrub.value) == last, what="the scrub to the failing target")
+    page.wait_for_function(
+        f"() => !!window.__viserMutable.nodeRefFromName['/ghost_{report.reason[last]}'] && "
+        "!!window.__viserMutable.nodeRefFromName['/failure']",
+        timeout=30000,
+    )
+    label = page.evaluate(
+        "() => JSON.stringify(window.__viserSceneTree.getState()['/failure/label'] ?? null, (k, v) => "
+        "(v instanceof Object && !(v instanceof Array) && Object.keys(v).length > 50) ? undefined : v)"
+    )
+    assert f"target {last}: {report.reason[last]}" in label
+    time.sleep(1.0)
+    screenshot(page, "05_failing_target_ghost.png")
+    with studio.state.lock:
+        studio.state.set_robot(base=np.eye(4))
