@@ -98,6 +98,12 @@ def main() -> None:
     t_plain = best_of(lambda: check_reachability(robot, targets, collisions=False), args.repeat)
     t_coll = best_of(lambda: check_reachability(robot, targets, cell=checker), 3)
     full = check_reachability(robot, targets, cell=checker)
+    narrow_only = CollisionChecker(robot, project.cell().world_meshes(), broad_phase=False)
+    t_narrow = best_of(lambda: check_reachability(robot, targets, cell=narrow_only), 3)
+    same = check_reachability(robot, targets, cell=narrow_only)
+    assert (same.reason == full.reason).all() and (same.detail == full.detail).all(), (
+        "the broad phase changed a verdict"
+    )
 
     rng = np.random.default_rng(0)
     sample = poses[rng.choice(n, size=min(args.peer_sample, n), replace=False)]
@@ -111,6 +117,10 @@ def main() -> None:
         f"cadpath check, no collisions:   {t_plain * 1e3:8.1f} ms  {t_plain / n * us:8.2f} us/target (best of {args.repeat})"
     )
     print(f"cadpath check, with collisions: {t_coll * 1e3:8.1f} ms  {t_coll / n * us:8.2f} us/target")
+    print(
+        f"  the same without the broad phase: {t_narrow * 1e3:8.1f} ms  {t_narrow / n * us:8.2f} us/target "
+        f"(verdicts identical; broad phase {t_narrow / t_coll:.2f}x faster)"
+    )
     m = len(sample)
     print(f"Pinocchio DLS loop (random seed): {t_dls / m * us:8.1f} us/target, converged {ok_dls}/{m}")
     print(f"  ratio DLS / cadpath (no collisions): {t_dls / m / (t_plain / n):8.1f}x")

@@ -141,3 +141,18 @@ def test_tool_tip_inside_a_part_is_a_collision_with_its_depth(depth_mm, ok):
     if not ok:
         assert rep.reason[0] == "collision"
         assert rep.detail[0] == f"collision: tool tip {depth_mm:.1f} mm inside 'plate'"
+
+
+def test_the_broad_phase_never_changes_a_verdict():
+    from cadpath.project import Project
+
+    project = Project.open(__import__("pathlib").Path(__file__).resolve().parents[1] / "assets/demo/project.json")
+    robot = project.robot()
+    cell = project.cell().world_meshes()
+    fast, exact = CollisionChecker(robot, cell), CollisionChecker(robot, cell, broad_phase=False)
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-np.pi, np.pi, (600, 6))  # many self and cell collisions
+    smooth = np.cumsum(rng.normal(0, 0.02, (600, 6)), axis=0) + [0, -1.5, 1.5, -1.5, -1.5, 0]  # a wandering path
+    for batch in (q, smooth):
+        got, want = fast.colliding(batch), exact.colliding(batch)
+        assert want.any() and (got == want).all()

@@ -71,9 +71,11 @@ class CollisionChecker:
         tool_radius: float = 0.015,
         tip_clearance: float = 0.01,
         contact_tolerance: float = 0.0005,
+        broad_phase: bool = True,
     ) -> None:
         self.robot = robot
         self.contact_tolerance = float(contact_tolerance)
+        self.broad_phase = broad_phase
         self.meshes = dict(cell or {})
         self._query_lock = threading.Lock()
         geom = robot.collision_model.copy()
@@ -97,27 +99,11 @@ class CollisionChecker:
                 TOOL_NAME, flange.parentJoint, flange.parentFrame, pin.SE3(place), coal.Cylinder(tool_radius, length)
             )
             tool_id = geom.addGeometryObject(obj)
-        tip_ids: list[int] = []
         full = float(np.linalg.norm(offset))
-        tip_start = max(0.0, full - tip_clearance)
-        tip_end = full - contact_tolerance - TIP_RADIUS
-        if full > 1e-3 and tip_end > tip_start:
-            flange = robot.model.frames[robot.flange_id]
-            axis = offset / full
-            rot = rotations_from_approach(axis[None], np.array([[1.0, 0.0, 0.0]]))[0]
-            local = np.eye(4)
-            local[:3, :3], local[:3, 3] = rot, axis * (tip_start + tip_end) / 2.0
-            obj = pin.GeometryObject(
-                TIP_NAME,
-                flange.parentJoint,
-                flange.parentFrame,
-                pin.SE3(flange.placement.homogeneous @ local),
-                coal.Capsule(TIP_RADIUS, tip_end - tip_start),
-            )
-            tip_ids.append(geom.addGeometryObject(obj))
+        # the tool tip: the segment from tip_clearance to contact_tolerance short of the TCP, tested
+        # exactly against the parts by ray casting (all configurations in one call)
+        self._tip = (max(0.0, full - tip_clearance), full - contact_tolerance) if full > contact_tolerance else None
         for pid in parts.values():
-            for tid in tip_ids:
-                geom.addCollisionPair(pin.CollisionPair(tid, pid))
             for gname, gid in robot_geoms.items():
                 if _link_of(gname) not in _MOUNT_LINKS:
                     geom.addCollisionPair(pin.CollisionPair(gid, pid))
@@ -131,6 +117,93 @@ class CollisionChecker:
         self.data = geom.createData()
         self.model_data = robot.model.createData()
         self.pool = pin.GeometryPool(robot.model, geom, 2)
+        self._prepare_broad_phase(base_inv)
+
+    # -- broad phase -------------------------------------------------------------------------
+
+    def _prepare_broad_phase(self, base_inv: FloatArray) -> None:
+        """Bounding spheres of the robot's geometry (a few along each long link, in their joints'
+        frames) and boxes of the parts (in the robot's base frame)."""
+        objs = self.geometry.geometryObjects
+        self._part_box: dict[int, tuple[FloatArray, FloatArray]] = {}
+        self._spheres: dict[int, tuple[int, FloatArray, FloatArray]] = {}
+        """geometry -> (joint, centres (K, 3) in the joint's frame, radii (K,))"""
+        for i, g in enumerate(objs):
+            if g.name.startswith("cell:"):
+                mesh = self.meshes[g.name[5:]]
+                verts = np.asarray(mesh.vertices) @ base_inv[:3, :3].T + base_inv[:3, 3]
+                self._part_box[i] = (verts.min(axis=0), verts.max(axis=0))
+                continue
+            g.geometry.computeLocalAABB()
+            box = g.geometry.aabb_local
+            lo, hi = np.asarray(box.min_), np.asarray(box.max_)
+            size = hi - lo
+            long = int(np.argmax(size))
+            k = max(1, int(np.ceil(size[long] / max(np.sort(size)[1], 1e-3))))
+            piece = size.copy()
+            piece[long] /= k
+            local = np.array([lo + piece / 2 + np.eye(3)[long] * piece[long] * j for j in range(k)])
+            place = g.placement.homogeneous
+            centres = local @ place[:3, :3].T + place[:3, 3]
+            self._spheres[i] = (int(g.parentJoint), centres, np.full(k, float(np.linalg.norm(piece)) / 2))
+        self._pairs = [(p.first, p.second) for p in self.geometry.collisionPairs]
+
+    def _sphere_centres(self, q: FloatArray) -> dict[int, FloatArray]:
+        """Centres of every robot geometry's spheres in the base frame, ``{geometry: (K, 3, M)}``."""
+        frames = self.robot.chain.joint_frames(np.ascontiguousarray(q.T))
+        out = {}
+        for i, (j, centres, _) in self._spheres.items():
+            if j == 0:
+                out[i] = np.repeat(centres[:, :, None], len(q), axis=2)
+            else:
+                rot, pos = frames[j - 1]
+                out[i] = np.einsum("abm,kb->kam", rot, centres) + pos[None]
+        return out
+
+    #: Consecutive configurations whose bounding volumes are swept together in the broad phase.
+    CHUNK = 128
+
+    def _active_pairs(self, q: FloatArray) -> NDArray[np.bool_]:
+        """Which pairs may touch in each chunk of :attr:`CHUNK` consecutive configurations,
+        shape (P, chunks): each sphere's box swept over the chunk (inflated by its radius) against
+        the other's swept boxes or the part's box. Conservative: a pair left out of a chunk cannot
+        collide in any of its configurations."""
+        starts = np.arange(0, len(q), self.CHUNK)
+        boxes = {}
+        for i, c in self._sphere_centres(q).items():
+            r = self._spheres[i][2][:, None, None]
+            boxes[i] = (np.minimum.reduceat(c, starts, axis=2) - r, np.maximum.reduceat(c, starts, axis=2) + r)
+        for i, (lo, hi) in self._part_box.items():
+            boxes[i] = (lo[None, :, None], hi[None, :, None])
+        active = np.zeros((len(self._pairs), len(starts)), dtype=bool)
+        for k, (a, b) in enumerate(self._pairs):
+            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]  # (K, 3, C) or (1, 3, 1)
+            overlap = np.all((alo[:, None] <= bhi[None] + 1e-6) & (blo[None] <= ahi[:, None] + 1e-6), axis=2)
+            active[k] = overlap.any(axis=(0, 1))
+        return active
+
+    def _tip_hits(self, q: FloatArray) -> list[tuple[NDArray[np.bool_], str]]:
+        """Per part, which configurations put the tool tip segment through the part's surface."""
+        if self._tip is None or not self.meshes:
+            return []
+        start, end = self._tip
+        tool = self.robot.fk(q)
+        axis = tool[:, :3, 2]
+        origins = tool[:, :3, 3] - (np.linalg.norm(self.robot.tcp[:3, 3]) - start) * axis
+        length = end - start
+        out = []
+        for name, mesh in self.meshes.items():
+            lo, hi = mesh.bounds
+            near = np.flatnonzero(np.all((origins >= lo - length) & (origins <= hi + length), axis=1))
+            hit = np.zeros(len(q), dtype=bool)
+            if near.size:
+                with self._query_lock:  # the ray engine is not thread-safe
+                    locs, rays, _ = mesh.ray.intersects_location(origins[near], axis[near], multiple_hits=False)
+                if len(rays):
+                    dist = np.einsum("ij,ij->i", locs - origins[near][rays], axis[near][rays])
+                    hit[near[rays[dist <= length]]] = True
+            out.append((hit, name))
+        return out
 
     @property
     def pair_names(self) -> list[tuple[str, str]]:
@@ -139,27 +212,50 @@ class CollisionChecker:
         return [(objs[p.first].name, objs[p.second].name) for p in self.geometry.collisionPairs]
 
     def colliding(self, q: FloatArray) -> NDArray[np.bool_]:
-        """Which configurations ``q`` (M, 6) [rad] collide, shape (M,)."""
+        """Which configurations ``q`` (M, 6) [rad] collide, shape (M,).
+
+        A broad phase first: pairs whose bounding spheres (robot) and boxes (parts) are apart in
+        every configuration of the batch are not tested; the tool tip is tested by ray casting.
+        """
         if len(q) == 0:
             return np.zeros(0, dtype=bool)
-        res = pin.computeCollisionsInParallel(2, self.pool, np.asfortranarray(q.T), True)
-        return np.asarray(res, dtype=bool)
+        active = self._active_pairs(q) if self.broad_phase else np.ones((len(self._pairs), 1), dtype=bool)
+        chunk_of = np.arange(len(q)) // (self.CHUNK if self.broad_phase else len(q))
+        out = np.zeros(len(q), dtype=bool)
+        sets, which = np.unique(active.T, axis=0, return_inverse=True)
+        for s_idx, pair_set in enumerate(sets):
+            if not pair_set.any():
+                continue
+            rows = np.flatnonzero(which.ravel()[chunk_of] == s_idx)
+            for data in self.pool.getGeometryDatas():
+                for k, on in enumerate(pair_set):
+                    if on:
+                        data.activateCollisionPair(k)
+                    else:
+                        data.deactivateCollisionPair(k)
+            res = pin.computeCollisionsInParallel(2, self.pool, np.asfortranarray(q[rows].T), True)
+            out[rows] |= np.asarray(res, dtype=bool)
+        for hit, _ in self._tip_hits(q):
+            out |= hit
+        return out
 
     def first_pair(self, q: FloatArray) -> str:
         """The first colliding pair of one configuration ``q`` (6,) as "a <-> b", or "".
 
         A tool tip inside a part is said with its depth: "tool tip 3.0 mm inside 'plate'".
         """
+        for hit, part in self._tip_hits(q[None]):
+            if hit[0]:
+                depth = self.tip_depth(q, part)
+                return (
+                    f"tool tip {depth * 1e3:.1f} mm inside {part!r}" if depth is not None else f"{TIP_NAME} <-> {part}"
+                )
         pin.computeCollisions(self.robot.model, self.model_data, self.geometry, self.data, q, False)
         names = self.pair_names
-        hits = [names[k] for k, result in enumerate(self.data.collisionResults) if result.isCollision()]
-        for a, b in hits:
-            if a == TIP_NAME and b.startswith("cell:"):
-                depth = self.tip_depth(q, b[5:])
-                if depth is not None:
-                    return f"tool tip {depth * 1e3:.1f} mm inside {b[5:]!r}"
-        for a, b in hits:
-            return f"{_pretty(a)} <-> {_pretty(b)}"
+        for k, result in enumerate(self.data.collisionResults):
+            if result.isCollision():
+                a, b = names[k]
+                return f"{_pretty(a)} <-> {_pretty(b)}"
         return ""
 
     def tip_depth(self, q: FloatArray, part: str) -> float | None:
