@@ -81,6 +81,19 @@ def check_step(step: Any) -> float:
     return k
 
 
+def check_tolerance(tolerance: Any, name: str = "tolerance") -> float | None:
+    """A chord (or angle) tolerance: None, or a finite number > 0."""
+    if tolerance is None:
+        return None
+    try:
+        value = float(tolerance)
+    except (TypeError, ValueError) as err:
+        raise GeometryError(f"{name} must be a number > 0 or None, got {tolerance!r}") from err
+    if not np.isfinite(value) or value <= 0.0:
+        raise GeometryError(f"{name} must be a finite number > 0 or None, got {tolerance!r}")
+    return value
+
+
 def check_spacing(spacing: Any) -> str:
     """The spacing mode: one of :data:`SPACINGS`."""
     if spacing not in SPACINGS:

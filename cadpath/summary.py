@@ -24,7 +24,9 @@ class SegmentRow:
     step_mean: float
     step_max: float
     deviation_max: float | None
-    """Largest distance from the intended line or circle [m]; None for a two-point Nagata curve."""
+    """Largest distance of a target from the intended line or circle [m]; None for a two-point Nagata curve."""
+    chord_max: float | None = None
+    """Largest chord error: distance of the intended curve from a straight move between targets [m]."""
 
 
 def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
@@ -37,6 +39,7 @@ def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
         pts = targets.positions[idx]
         steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         dev = segment_deviation(seg, pts)
+        chord = None if targets.chord is None else targets.chord[idx[:-1]]
         kind = seg.kind if seg.kind != "nagata" else f"nagata ({'normals' if len(seg.points) == 2 else '3 points'})"
         rows.append(
             SegmentRow(
@@ -48,6 +51,7 @@ def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
                 float(steps.mean()),
                 float(steps.max()),
                 None if dev is None else float(np.max(np.abs(dev))),
+                None if chord is None or not len(chord) else float(np.max(chord)),
             )
         )
     return rows
@@ -57,13 +61,15 @@ def format_summary(path: Path, targets: Targets) -> str:
     """A fixed-width table of :func:`segment_rows` in millimetres, and the totals."""
     head = (
         f"{'#':>2}  {'kind':<20}{'targets':>8}{'length mm':>11}{'step min':>10}{'mean':>8}{'max':>8}{'max dev mm':>12}"
+        f"{'chord mm':>10}"
     )
     lines = [f"path {path.name!r}", head, "-" * len(head)]
     for r in segment_rows(path, targets):
         dev = "n/a" if r.deviation_max is None else f"{r.deviation_max * 1e3:.4f}"
+        chord = "n/a" if r.chord_max is None else f"{r.chord_max * 1e3:.4f}"
         lines.append(
             f"{r.index:>2}  {r.kind:<20}{r.targets:>8}{r.length * 1e3:>11.2f}{r.step_min * 1e3:>10.3f}"
-            f"{r.step_mean * 1e3:>8.3f}{r.step_max * 1e3:>8.3f}{dev:>12}"
+            f"{r.step_mean * 1e3:>8.3f}{r.step_max * 1e3:>8.3f}{dev:>12}{chord:>10}"
         )
     steps = targets.steps
     lines.append("-" * len(head))
@@ -71,5 +77,11 @@ def format_summary(path: Path, targets: Targets) -> str:
         f"    {'total':<20}{len(targets):>8}{targets.s[-1] * 1e3:>11.2f}{steps.min() * 1e3:>10.3f}"
         f"{steps.mean() * 1e3:>8.3f}{steps.max() * 1e3:>8.3f}"
     )
-    lines.append("steps: straight-line distance between targets; dev: distance from the intended line or circle")
+    if targets.chord is not None and len(targets.chord):
+        lines[-1] += f"{'':>12}{float(np.max(targets.chord)) * 1e3:>10.4f}"
+    lines.append(
+        "steps: straight-line distance between targets; dev: distance of the targets from the intended line or"
+    )
+    lines.append("circle; chord: the error the robot makes between targets, the largest distance of the intended curve")
+    lines.append("from the straight move")
     return "\n".join(lines)

@@ -110,6 +110,7 @@ def test_uniform_spacing_equal_arc_length(seed):
     p1, p2 = rot @ np.array([-0.5, 0, 0]), rot @ np.array([0.5, 0, 0])
     curve = NagataCurve(p1, p2, n1, unit(n2))
     assume(curve.tangent(np.array([0.0]))[0] @ curve.d > 0.1 and curve.tangent(np.array([1.0]))[0] @ curve.d > 0.1)
+    assume(np.linalg.norm(curve.c) / 4 <= np.linalg.norm(curve.d))  # bulging farther is refused (tested apart)
     length = quad(lambda e: float(curve.speed(np.array([e]))[0]), 0, 1, epsabs=1e-14, epsrel=1e-13)[0]
     assert curve.length == pytest.approx(length, rel=1e-10)
     step = length / rng.uniform(3, 60)

@@ -113,8 +113,8 @@ def test_validation_errors_give_the_field_path(demo_data, path, value, message):
 def test_format_and_version(demo_data):
     with pytest.raises(ProjectError, match="format must be 'cadpath-project', got 'other'"):
         parse_project({**demo_data, "format": "other"})
-    with pytest.raises(ProjectError, match="version 2 is newer than this cadpath reads \\(up to 1\\); upgrade"):
-        parse_project({**demo_data, "version": 2})
+    with pytest.raises(ProjectError, match="version 3 is newer than this cadpath reads \\(up to 2\\); upgrade"):
+        parse_project({**demo_data, "version": 3})
     with pytest.raises(ProjectError, match="version must be a whole number"):
         parse_project({**demo_data, "version": "1"})
     with pytest.raises(ProjectError, match="a project is a JSON object, got list"):

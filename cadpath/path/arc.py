@@ -12,9 +12,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from cadpath.checks import FloatArray, as_point, check_spacing, check_step
+from cadpath.checks import FloatArray, as_point, check_spacing, check_step, check_tolerance
 from cadpath.path.circle import Circle, circle_from_points
-from cadpath.path.spacing import positions
+from cadpath.path.spacing import positions, uniform_positions
 
 
 class ArcGeometry(NamedTuple):
@@ -44,10 +44,19 @@ def arc_geometry(p1: FloatArray, p2: FloatArray, p3: FloatArray) -> ArcGeometry:
     return ArcGeometry(circle, x, y, angle(p2), angle(p3))
 
 
+def sagitta(radius: float, angle: FloatArray) -> FloatArray:
+    """Chord error of a straight move across ``angle`` [rad] of a circle: ``r (1 - cos(angle / 2))``,
+    the same as ``r - sqrt(r^2 - s^2 / 4)`` for the chord s [m]."""
+    return radius * (1.0 - np.cos(np.asarray(angle) / 2.0))
+
+
 def arc_positions(
-    p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float, spacing: str
+    p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float, spacing: str, tolerance: float | None = None
 ) -> tuple[FloatArray, FloatArray, ArcGeometry]:
     """Targets on the arc and their arc lengths (validated inputs).
+
+    With ``tolerance`` [m] the arc gets at least the fewest equal steps whose chord error
+    ``r (1 - cos(theta / 2))`` stays within it; the step k stays the upper bound.
 
     Returns:
         ``(points (N, 3) [m], s (N,) [m], geometry)``.
@@ -55,14 +64,22 @@ def arc_positions(
     geo = arc_geometry(p1, p2, p3)
     r = geo.circle.radius
     length = r * geo.sweep
-    s = positions(length, step, spacing, f"an arc of {length:.6g} m at step {step:.6g} m")
+    what = f"an arc of {length:.6g} m at step {step:.6g} m"
+    s = positions(length, step, spacing, what)
+    if tolerance is not None and tolerance < r:
+        theta = 2.0 * np.arccos(1.0 - tolerance / r)  # the widest step within the tolerance
+        n_tol = max(1, int(np.ceil(geo.sweep / theta - 1e-9)))
+        if n_tol > len(s) - 1:
+            s = uniform_positions(length, length / n_tol * (1 + 1e-12), what)
     phi = s / r  # eq. 8-10: theta_inc * i
     points = geo.circle.centre + r * (np.cos(phi)[:, None] * geo.x + np.sin(phi)[:, None] * geo.y)
     points[0], points[-1] = p1, p3
     return points, s, geo
 
 
-def discretize_arc(p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "paper") -> FloatArray:
+def discretize_arc(
+    p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "paper", tolerance: Any = None
+) -> FloatArray:
     """Targets on the circular arc from ``p1`` through ``p2`` to ``p3`` (eqs 6-10).
 
     In the arc's local frame (origin P0, x towards P1), eq. 10 places target i at angle
@@ -74,12 +91,14 @@ def discretize_arc(p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "pape
         p1, p2, p3: start, intermediate and end points, shape (3,) [m].
         step: arc length k between targets [m], > 0.
         spacing: "paper" or "uniform".
+        tolerance: largest chord error [m]; the fewest equal steps meeting it when k alone would
+            not. None: the step alone.
 
     Returns:
         Target positions, shape (N, 3) [m]; first exactly ``p1``, last exactly ``p3``.
 
     Raises:
-        GeometryError: coincident or collinear points, bad step or spacing.
+        GeometryError: coincident or collinear points, bad step, spacing or tolerance.
     """
     a, b, c = as_point(p1, "P1"), as_point(p2, "P2"), as_point(p3, "P3")
-    return arc_positions(a, b, c, check_step(step), check_spacing(spacing))[0]
+    return arc_positions(a, b, c, check_step(step), check_spacing(spacing), check_tolerance(tolerance))[0]

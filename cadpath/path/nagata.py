@@ -27,7 +27,17 @@ from typing import Any
 import numpy as np
 
 from cadpath import tolerances as tol
-from cadpath.checks import FloatArray, _show, as_point, as_unit_vector, check_count, check_spacing, check_step, distinct
+from cadpath.checks import (
+    FloatArray,
+    _show,
+    as_point,
+    as_unit_vector,
+    check_count,
+    check_spacing,
+    check_step,
+    check_tolerance,
+    distinct,
+)
 from cadpath.errors import GeometryError
 from cadpath.path.arc import arc_geometry
 from cadpath.path.spacing import uniform_count
@@ -121,6 +131,52 @@ class NagataCurve:
                 break
         return eta
 
+    def chord_errors(self, eta: FloatArray) -> FloatArray:
+        """Largest distance of the curve from each straight move between targets, shape (N - 1,) [m].
+
+        Between eta_a and eta_b the quadratic minus its chord is ``c (eta - eta_a)(eta - eta_b)``,
+        a vector along c; its distance from the chord's line is the part of c across the chord,
+        ``|c_perp| (eta - eta_a)(eta_b - eta)``, largest at the middle: ``|c_perp| (eta_b - eta_a)^2 / 4``.
+        """
+        pts = self.point(eta)
+        chord = np.diff(pts, axis=0)
+        length = np.linalg.norm(chord, axis=1, keepdims=True)
+        u = chord / np.where(length > 0, length, 1.0)
+        c_perp = self.c[None, :] - (u @ self.c)[:, None] * u
+        return np.linalg.norm(c_perp, axis=1) * np.diff(eta) ** 2 / 4.0
+
+    def adapt(self, eta: FloatArray, tolerance: float, step: float) -> FloatArray:
+        """Parameters of targets whose chord errors stay within ``tolerance`` [m], steps no longer
+        than about ``step`` [m]; ``eta`` itself when it already meets the tolerance.
+
+        The density of targets per unit eta is the larger of ``speed / step`` and
+        ``1 / (2 sqrt(tolerance / |c_perp|))`` (the widest eta step whose chord error is the
+        tolerance, from the local tangent), so steps shrink only where the curve bends across the
+        direction of travel, and the count never exceeds what a constant step sized for the
+        sharpest bend would need. Stretches still over the tolerance (the chord's direction differs
+        a little from the tangent's) are split evenly.
+        """
+        if self.chord_errors(eta).max(initial=0.0) <= tolerance:
+            return eta
+        grid = np.linspace(0.0, 1.0, 4097)
+        t = self.tangent(grid)
+        u = t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+        c_perp = np.linalg.norm(self.c[None, :] - (u @ self.c)[:, None] * u, axis=1)
+        density = np.maximum(self.speed(grid) / step, np.sqrt(c_perp / tolerance) / 2.0)
+        cumulative = np.concatenate([[0.0], np.cumsum((density[1:] + density[:-1]) / 2.0 * np.diff(grid))])
+        n = max(1, math.ceil(cumulative[-1] - 1e-9))
+        check_count(float(n) + 1.0, "this Nagata curve at this tolerance")
+        eta = np.interp(np.linspace(0.0, cumulative[-1], n + 1), cumulative, grid)
+        eta[0], eta[-1] = 0.0, 1.0
+        for _ in range(8):
+            parts = np.maximum(np.ceil(np.sqrt(self.chord_errors(eta) / tolerance) * (1 + 1e-12)), 1).astype(np.int64)
+            if np.all(parts == 1):
+                break
+            check_count(float(parts.sum()) + 1.0, "this Nagata curve at this tolerance")
+            pieces = [np.linspace(lo, hi, k + 1)[:-1] for lo, hi, k in zip(eta[:-1], eta[1:], parts, strict=True)]
+            eta = np.concatenate([*pieces, [1.0]])
+        return eta
+
     def paper_count(self, step: float) -> float:
         """Eqs 17-19: n = alpha / (k / r) with r the arc radius of the chord, before rounding."""
         chord = float(np.linalg.norm(self.d))
@@ -152,11 +208,16 @@ def _check_curve(curve: NagataCurve, what: str) -> None:
         )
 
 
-def nagata_phase(curve: NagataCurve, step: float, spacing: str, what: str) -> tuple[FloatArray, FloatArray]:
-    """Targets of one Nagata curve and their arc lengths.
+def nagata_phase(
+    curve: NagataCurve, step: float, spacing: str, what: str, tolerance: float | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Targets of one Nagata curve, their arc lengths and chord errors.
+
+    With ``tolerance`` [m], stretches whose chord error exceeds it are split (see
+    :meth:`NagataCurve.refine`); the step k stays the upper bound.
 
     Returns:
-        ``(points (N, 3) [m], s (N,) [m])``, first P1 and last P2 exactly.
+        ``(points (N, 3) [m], s (N,) [m], chord error (N - 1,) [m])``, first P1 and last P2 exactly.
     """
     _check_curve(curve, what)
     if spacing == "paper":
@@ -176,18 +237,24 @@ def nagata_phase(curve: NagataCurve, step: float, spacing: str, what: str) -> tu
         s = np.linspace(0.0, length, n + 1)
         eta = curve.eta_at(s)
         eta[0], eta[-1] = 0.0, 1.0
+    if tolerance is not None:
+        refined = curve.adapt(eta, tolerance, step)
+        if len(refined) != len(eta):
+            eta = refined
+            s = curve.arc_length(eta)
+            s[0] = 0.0
     points = curve.point(eta)
     points[0], points[-1] = curve.p1, curve.p2
-    return points, s
+    return points, s, curve.chord_errors(eta)
 
 
 def nagata_positions(
-    p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float, spacing: str
-) -> tuple[FloatArray, FloatArray, float]:
+    p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float, spacing: str, tolerance: float | None = None
+) -> tuple[FloatArray, FloatArray, float, FloatArray]:
     """Both phases of the three-point mode (validated inputs).
 
     Returns:
-        ``(points (N, 3), s (N,), s at P2)`` [m]; P2 appears once.
+        ``(points (N, 3), s (N,), s at P2, chord error (N - 1,))`` [m]; P2 appears once.
     """
     geo = arc_geometry(p1, p2, p3)
     circle = geo.circle
@@ -201,19 +268,21 @@ def nagata_positions(
                 "by less than 180 degrees (move P2 nearer the middle of the curve, or use an arc)"
             )
     normals = [(p - circle.centre) / np.linalg.norm(p - circle.centre) for p in (p1, p2, p3)]  # eqs 11-12
-    first, s_first = nagata_phase(
-        NagataCurve(p1, p2, normals[0], normals[1]), step, spacing, "the first Nagata phase (P1 to P2)"
+    first, s_first, e_first = nagata_phase(
+        NagataCurve(p1, p2, normals[0], normals[1]), step, spacing, "the first Nagata phase (P1 to P2)", tolerance
     )
-    second, s_second = nagata_phase(
-        NagataCurve(p2, p3, normals[1], normals[2]), step, spacing, "the second Nagata phase (P2 to P3)"
+    second, s_second, e_second = nagata_phase(
+        NagataCurve(p2, p3, normals[1], normals[2]), step, spacing, "the second Nagata phase (P2 to P3)", tolerance
     )
     points = np.concatenate([first, second[1:]])
     s = np.concatenate([s_first, s_first[-1] + s_second[1:]])
     check_count(len(points), "this Nagata segment")
-    return points, s, float(s_first[-1])
+    return points, s, float(s_first[-1]), np.concatenate([e_first, e_second])
 
 
-def discretize_nagata(p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "paper") -> FloatArray:
+def discretize_nagata(
+    p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "paper", tolerance: Any = None
+) -> FloatArray:
     """Targets on the Nagata curve through three points, in two phases (eqs 11-20).
 
     The centre P0 of the circle through the points (eq. 6) gives the normals
@@ -225,23 +294,34 @@ def discretize_nagata(p1: Any, p2: Any, p3: Any, step: Any, *, spacing: str = "p
         p1, p2, p3: start, intermediate and end points, shape (3,) [m].
         step: target spacing k [m], > 0 (arc-estimate step for "paper", arc length for "uniform").
         spacing: "paper" (eqs 17-20, constant eta increment) or "uniform" (equal arc-length steps).
+        tolerance: largest chord error [m] (distance between a straight move and the curve);
+            stretches beyond it are split where the curve bends most. None: the step alone.
 
     Returns:
         Target positions, shape (N, 3) [m]; first exactly ``p1``, last exactly ``p3``, ``p2`` once.
     """
     a, b, c = as_point(p1, "P1"), as_point(p2, "P2"), as_point(p3, "P3")
-    return nagata_positions(a, b, c, check_step(step), check_spacing(spacing))[0]
+    return nagata_positions(a, b, c, check_step(step), check_spacing(spacing), check_tolerance(tolerance))[0]
 
 
 def normals_positions(
-    p1: FloatArray, p2: FloatArray, n1: FloatArray, n2: FloatArray, step: float, spacing: str
-) -> tuple[FloatArray, FloatArray]:
-    """One Nagata curve from points and normals (validated inputs): ``(points (N, 3), s (N,))``."""
+    p1: FloatArray,
+    p2: FloatArray,
+    n1: FloatArray,
+    n2: FloatArray,
+    step: float,
+    spacing: str,
+    tolerance: float | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """One Nagata curve from points and normals (validated inputs):
+    ``(points (N, 3), s (N,), chord error (N - 1,))``."""
     distinct(p1, p2, "the Nagata curve's end points")
-    return nagata_phase(NagataCurve(p1, p2, n1, n2), step, spacing, "the Nagata curve")
+    return nagata_phase(NagataCurve(p1, p2, n1, n2), step, spacing, "the Nagata curve", tolerance)
 
 
-def discretize_nagata_normals(p1: Any, p2: Any, n1: Any, n2: Any, step: Any, *, spacing: str = "paper") -> FloatArray:
+def discretize_nagata_normals(
+    p1: Any, p2: Any, n1: Any, n2: Any, step: Any, *, spacing: str = "paper", tolerance: Any = None
+) -> FloatArray:
     """Targets on one Nagata curve from two points and their unit normals (eqs 13-20).
 
     Use this with surface normals picked on a mesh. The normals' common sign does not matter
@@ -252,10 +332,11 @@ def discretize_nagata_normals(p1: Any, p2: Any, n1: Any, n2: Any, step: Any, *, 
         n1, n2: unit normals at ``p1`` and ``p2``, shape (3,).
         step: target spacing k [m], > 0.
         spacing: "paper" or "uniform".
+        tolerance: largest chord error [m]; None: the step alone.
 
     Returns:
         Target positions, shape (N, 3) [m]; first exactly ``p1``, last exactly ``p2``.
     """
     a, b = as_point(p1, "p1"), as_point(p2, "p2")
     u, v = as_unit_vector(n1, "n1"), as_unit_vector(n2, "n2")
-    return normals_positions(a, b, u, v, check_step(step), check_spacing(spacing))[0]
+    return normals_positions(a, b, u, v, check_step(step), check_spacing(spacing), check_tolerance(tolerance))[0]

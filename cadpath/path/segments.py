@@ -13,9 +13,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from cadpath.checks import FloatArray, as_array, as_unit_vector, check_spacing, check_step
+from cadpath.checks import FloatArray, as_array, as_unit_vector, check_spacing, check_step, check_tolerance
 from cadpath.errors import GeometryError
-from cadpath.path.arc import arc_positions
+from cadpath.path.arc import arc_positions, sagitta
 from cadpath.path.linear import linear_positions
 from cadpath.path.nagata import nagata_positions, normals_positions
 from cadpath.path.orientation import as_quaternions
@@ -40,6 +40,8 @@ class Sample:
     """Arc length of each target from the segment start, shape (N,) [m]."""
     key_s: FloatArray
     """Arc length of each key point (first 0, last the segment length), shape (K,) [m]."""
+    chord_error: FloatArray
+    """Largest distance of the intended curve from each straight move between targets, (N - 1,) [m]."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,6 +56,11 @@ class Segment:
     """Distance k between targets [m]."""
     spacing: str = "paper"
     """"paper" (the paper's rule) or "uniform" (equal steps no longer than k)."""
+    tolerance: Any = None
+    """Largest chord error [m] (arcs and Nagata curves); None: the step alone decides."""
+    angle_tolerance: Any = None
+    """Largest change of tool orientation between neighbouring targets [rad] (Slerp between the
+    key orientations); None: no bound. The step k stays the upper bound either way."""
 
     kind: ClassVar[str] = ""
     n_points: ClassVar[tuple[int, ...]] = ()
@@ -72,6 +79,8 @@ class Segment:
         object.__setattr__(self, "orientations", _frozen(np.repeat(q, k, axis=0) if len(q) == 1 else q))
         object.__setattr__(self, "step", check_step(self.step))
         object.__setattr__(self, "spacing", check_spacing(self.spacing))
+        object.__setattr__(self, "tolerance", check_tolerance(self.tolerance))
+        object.__setattr__(self, "angle_tolerance", check_tolerance(self.angle_tolerance, "angle_tolerance"))
 
     @property
     def start(self) -> FloatArray:
@@ -84,7 +93,22 @@ class Segment:
         return self.points[-1]
 
     def sample(self) -> Sample:
-        """Target positions and arc lengths of this segment."""
+        """Target positions, arc lengths and chord errors of this segment (k, tolerances applied)."""
+        first = self._sample(self.step)
+        if self.angle_tolerance is None:
+            return first
+        # Slerp turns the tool by theta_j over key interval j of length L_j, evenly in arc length:
+        # a step of L_j * tol / theta_j keeps every neighbour within the angular tolerance
+        q = self.orientations
+        theta = 2.0 * np.arccos(np.clip(np.abs(np.sum(q[:-1] * q[1:], axis=1)), 0.0, 1.0))
+        lengths = np.diff(first.key_s)
+        need = [length * self.angle_tolerance / t for length, t in zip(lengths, theta, strict=True) if t > 0]
+        step = min([self.step, *need])
+        if step >= self.step or np.max(np.diff(first.s), initial=0.0) <= step * (1 + 1e-9):
+            return first
+        return self._sample(step)
+
+    def _sample(self, step: float) -> Sample:
         raise NotImplementedError
 
     def positions(self) -> FloatArray:
@@ -99,9 +123,9 @@ class LinearSegment(Segment):
     kind: ClassVar[str] = "linear"
     n_points: ClassVar[tuple[int, ...]] = (2,)
 
-    def sample(self) -> Sample:
-        pts, s = linear_positions(self.points[0], self.points[1], self.step, self.spacing)
-        return Sample(pts, s, np.array([0.0, s[-1]]))
+    def _sample(self, step: float) -> Sample:
+        pts, s = linear_positions(self.points[0], self.points[1], step, self.spacing)
+        return Sample(pts, s, np.array([0.0, s[-1]]), np.zeros(len(s) - 1))
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,9 +135,10 @@ class ArcSegment(Segment):
     kind: ClassVar[str] = "arc"
     n_points: ClassVar[tuple[int, ...]] = (3,)
 
-    def sample(self) -> Sample:
-        pts, s, geo = arc_positions(self.points[0], self.points[1], self.points[2], self.step, self.spacing)
-        return Sample(pts, s, np.array([0.0, geo.circle.radius * geo.angle_p2, s[-1]]))
+    def _sample(self, step: float) -> Sample:
+        pts, s, geo = arc_positions(self.points[0], self.points[1], self.points[2], step, self.spacing, self.tolerance)
+        r = geo.circle.radius
+        return Sample(pts, s, np.array([0.0, r * geo.angle_p2, s[-1]]), sagitta(r, np.diff(s) / r))
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,14 +164,16 @@ class NagataSegment(Segment):
         elif self.normals is not None:
             raise GeometryError("a three-point nagata segment takes its normals from the circle; pass normals=None")
 
-    def sample(self) -> Sample:
+    def _sample(self, step: float) -> Sample:
         if self.normals is not None:
-            pts, s = normals_positions(
-                self.points[0], self.points[1], self.normals[0], self.normals[1], self.step, self.spacing
+            pts, s, err = normals_positions(
+                self.points[0], self.points[1], self.normals[0], self.normals[1], step, self.spacing, self.tolerance
             )
-            return Sample(pts, s, np.array([0.0, s[-1]]))
-        pts, s, s_mid = nagata_positions(self.points[0], self.points[1], self.points[2], self.step, self.spacing)
-        return Sample(pts, s, np.array([0.0, s_mid, s[-1]]))
+            return Sample(pts, s, np.array([0.0, s[-1]]), err)
+        pts, s, s_mid, err = nagata_positions(
+            self.points[0], self.points[1], self.points[2], step, self.spacing, self.tolerance
+        )
+        return Sample(pts, s, np.array([0.0, s_mid, s[-1]]), err)
 
 
 SEGMENT_KINDS: dict[str, type[Segment]] = {cls.kind: cls for cls in (LinearSegment, ArcSegment, NagataSegment)}

@@ -41,7 +41,7 @@ class TableSection:
 
 
 def _sections(p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float) -> tuple[FloatArray, FloatArray, int]:
-    pts, s, s_mid = nagata_positions(p1, p2, p3, step, "paper")
+    pts, s, s_mid, _ = nagata_positions(p1, p2, p3, step, "paper")
     split = int(np.searchsorted(s, s_mid))
     return pts, s, split
 

@@ -33,6 +33,8 @@ class Targets:
     """Arc length from the path start, shape (N,) [m], non-decreasing."""
     segment: NDArray[np.int64]
     """Index of the segment each target belongs to, shape (N,); a junction belongs to the earlier one."""
+    chord: FloatArray | None = None
+    """Chord error of each move between neighbours, shape (N - 1,) [m]; see :attr:`chord_error`."""
 
     def __len__(self) -> int:
         return len(self.s)
@@ -46,6 +48,19 @@ class Targets:
     def quaternions(self) -> FloatArray:
         """Tool orientations ``wxyz`` with w >= 0, shape (N, 4)."""
         return quaternions_from_matrices(self.poses[:, :3, :3])
+
+    @property
+    def chord_error(self) -> FloatArray:
+        """The error the robot makes between targets, shape (N - 1,) [m]: the largest distance
+        between the straight move from target i to i + 1 and the intended curve over that stretch
+        (``r - sqrt(r^2 - s^2 / 4)`` on arcs, the exact maximum for Nagata quadratics, 0 on lines).
+
+        Raises:
+            GeometryError: targets not made by :meth:`Path.discretize` (no curve to compare with).
+        """
+        if self.chord is None:
+            raise GeometryError("these targets carry no chord error: it is known for targets from Path.discretize")
+        return self.chord
 
     @property
     def steps(self) -> FloatArray:
@@ -100,7 +115,7 @@ class Path:
 
     def discretize(self) -> Targets:
         """All targets of the path, oriented, with the junction targets not duplicated."""
-        positions, quats, s_all, seg_ids = [], [], [], []
+        positions, quats, s_all, seg_ids, chords = [], [], [], [], []
         offset = 0.0
         total = 0
         for i, seg in enumerate(self.segments):
@@ -117,10 +132,12 @@ class Path:
             quats.append(q[first:])
             s_all.append(offset + sample.s[first:])
             seg_ids.append(np.full(len(sample.s) - first, i, dtype=np.int64))
+            chords.append(sample.chord_error)
             offset += float(sample.s[-1])
         poses = poses_from(np.concatenate(positions), np.concatenate(quats))
         return Targets(
             _readonly(poses),
             _readonly(np.concatenate(s_all)),
             _readonly(np.concatenate(seg_ids)),
+            _readonly(np.concatenate(chords)),
         )

@@ -27,6 +27,8 @@ def segment_from_doc(seg: SegmentDoc) -> Segment:
         "orientations": seg.orientations if seg.orientations is not None else TOOL_DOWN,
         "step": seg.step,
         "spacing": seg.spacing,
+        "tolerance": seg.tolerance,
+        "angle_tolerance": None if seg.angle_tolerance_deg is None else float(np.radians(seg.angle_tolerance_deg)),
     }
     if seg.normals is not None:
         kwargs["normals"] = seg.normals
@@ -144,7 +146,7 @@ class Project:
         world = self.targets(name)
         frame = self.frame_pose(self.path_doc(name).frame)
         poses = invert_pose(frame) @ world.poses
-        return Targets(poses, world.s, world.segment), frame
+        return Targets(poses, world.s, world.segment, world.chord), frame
 
 
 def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targets:
@@ -160,4 +162,4 @@ def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targe
     poses = targets.poses.copy()
     poses[idx, :3, :3] = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
     poses.flags.writeable = False
-    return Targets(poses, targets.s, targets.segment)
+    return Targets(poses, targets.s, targets.segment, targets.chord)

@@ -1,4 +1,4 @@
-"""The project document's schema (pydantic), version 1.
+"""The project document's schema (pydantic), version 2 (version 2 added the segments' tolerances).
 
 Points are in the world frame [m]; poses are 4x4 row lists; quaternions are ``wxyz``. Every model
 forbids unknown fields, so a typo is an error with the field's path rather than silently ignored.
@@ -12,7 +12,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 FORMAT: Final = "cadpath-project"
-VERSION: Final = 1
+VERSION: Final = 2
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
@@ -97,6 +97,10 @@ class SegmentDoc(_Model):
     spacing: Literal["paper", "uniform"] = "paper"
     orientations: Annotated[list[Quat], Field(min_length=1, max_length=3)] | None = None
     orientation: Literal["slerp", "surface"] = "slerp"
+    tolerance: float | None = Field(default=None, gt=0.0, le=1.0, description="largest chord error [m]")
+    angle_tolerance_deg: float | None = Field(
+        default=None, gt=0.0, le=180.0, description="largest tool turn between neighbouring targets [deg]"
+    )
 
     _finite = field_validator("points", "normals", "orientations")(lambda v: v if v is None else _check_finite(v))
 
@@ -128,7 +132,7 @@ class ProjectDoc(_Model):
     """The whole project document."""
 
     format: Literal["cadpath-project"] = FORMAT
-    version: Literal[1] = VERSION
+    version: Literal[2] = VERSION
     cell: list[CellPartDoc] = Field(default_factory=list)
     frames: list[FrameDoc] = Field(default_factory=list)
     robot: RobotDoc = Field(default_factory=RobotDoc)
