@@ -41,7 +41,11 @@ def test_arc_chord_error_is_the_sagitta_and_the_count_is_the_fewest(seed):
     theta = 2 * math.acos(1 - tol / r)
     fewest = max(math.ceil(sweep / theta - 1e-9), 1)
     n = len(sample.s) - 1
-    assert n == max(fewest, len(ArcSegment([p1, p2, p3], step=step).sample().s) - 1)
+    plain = ArcSegment([p1, p2, p3], step=step).sample()
+    if plain.chord_error.max() <= tol:
+        assert n == len(plain.s) - 1  # k alone meets it: nothing changes
+    else:
+        assert n == max(fewest, math.ceil(r * sweep / step - 1e-9))  # the fewest equal steps within both
     assert np.max(np.diff(sample.s)) <= step * (1 + 1e-9)  # k stays the upper bound
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from cadpath.checks import FloatArray, as_point, check_spacing, check_step, check_tolerance
 from cadpath.path.circle import Circle, circle_from_points
-from cadpath.path.spacing import positions, uniform_positions
+from cadpath.path.spacing import positions, uniform_count, uniform_positions
 
 
 class ArcGeometry(NamedTuple):
@@ -68,9 +68,10 @@ def arc_positions(
     s = positions(length, step, spacing, what)
     if tolerance is not None and tolerance < r:
         theta = 2.0 * np.arccos(1.0 - tolerance / r)  # the widest step within the tolerance
-        n_tol = max(1, int(np.ceil(geo.sweep / theta - 1e-9)))
-        if n_tol > len(s) - 1:
-            s = uniform_positions(length, length / n_tol * (1 + 1e-12), what)
+        if np.max(np.diff(s)) > r * theta * (1 + 1e-12):
+            # the fewest equal steps within both the tolerance and k
+            n = max(int(np.ceil(geo.sweep / theta - 1e-9)), uniform_count(length, step))
+            s = uniform_positions(length, length / n * (1 + 1e-12), what)
     phi = s / r  # eq. 8-10: theta_inc * i
     points = geo.circle.centre + r * (np.cos(phi)[:, None] * geo.x + np.sin(phi)[:, None] * geo.y)
     points[0], points[-1] = p1, p3
