@@ -118,8 +118,9 @@ class SceneView:
         t = d.targets
         report = self.state.reach(name, compute=False)
         reasons = report.reason if report is not None else None
-        full = max(1e-4, float(np.max(np.abs(d.deviation))))
-        colors = colors_for(self.color_mode, d.kinds, t.segment, d.deviation, reasons, full)
+        measure = d.chord if self.color_mode == "chord error" else d.deviation
+        full = max(1e-4, float(np.max(np.abs(measure))))
+        colors = colors_for(self.color_mode, d.kinds, t.segment, measure, reasons, full)
         pos = t.positions.astype(np.float32)
         base = f"/paths/{name}"
         if len(pos) > 1:

@@ -38,11 +38,12 @@ REASON_HELP = (
 
 
 def _tables_markdown() -> str:
-    rows = ["| section | steps | max error / r (computed) |", "|---|---|---|"]
+    rows = ["| section | steps | max error / r (computed) | chord error |", "|---|---|---|---|"]
     for label, sections in (("arc", table1_sections()), ("parabola", table2_sections())):
         for s in sections:
             rows.append(
-                f"| {label} {s.name} ({s.angle_deg:.0f}°) | {len(s.points) - 1} | {s.profile.max_abs_percent:.4f} % |"
+                f"| {label} {s.name} ({s.angle_deg:.0f}°) | {len(s.points) - 1} | {s.profile.max_abs_percent:.4f} % "
+                f"| {s.chord_max * 1e3:.4f} mm |"
             )
     rows.append("")
     rows.append(
@@ -175,6 +176,9 @@ class Studio:
             self.step_mm = gui.add_number(
                 "Step k (mm)", initial_value=self.state.step * 1e3, min=0.01, max=1000.0, step=0.1
             )
+            self.tolerance_mm = gui.add_number(
+                "Chord tolerance (mm)", initial_value=0.0, min=0.0, max=1000.0, step=0.001, hint="0: the step k alone"
+            )
             self.spacing = gui.add_dropdown("Spacing", ("paper", "uniform"), initial_value=self.state.spacing)
             self.orientation = gui.add_dropdown(
                 "Orientation", ("slerp", "surface"), initial_value=self.state.orientation
@@ -196,12 +200,13 @@ class Studio:
             self.stats_md = gui.add_markdown("")
             self.failing = gui.add_dropdown("Failing targets", ("(none)",), hint="choose one to move the robot there")
             self.plot = gui.add_uplot(
-                data=(np.zeros(2), np.zeros(2)),
+                data=(np.zeros(2), np.zeros(2), np.zeros(2)),
                 series=(
                     uplot.Series(label="path length (mm)"),
-                    uplot.Series(label="deviation (% of r)", stroke="#c03090", width=2),
+                    uplot.Series(label="chord error (mm)", stroke="#c03090", width=2),
+                    uplot.Series(label="target distance (mm)", stroke="#2080c0", width=1.5),
                 ),
-                title="Deviation from the intended curve",
+                title="Error: robot's straight moves (chord) and targets, from the intended curve",
                 aspect=1.6,
                 scales={"x": {"time": False}},
             )
@@ -298,6 +303,9 @@ class Studio:
         self.mode.on_update(g(self._on_mode))
         self.step_mm.on_update(g(lambda e: self.state.set_segment_options(step=float(self.step_mm.value) / 1e3)))
         self.spacing.on_update(g(lambda e: self.state.set_segment_options(spacing=self.spacing.value)))
+        self.tolerance_mm.on_update(
+            g(lambda e: self.state.set_segment_options(tolerance=float(self.tolerance_mm.value) / 1e3))
+        )
         self.orientation.on_update(g(lambda e: self.state.set_segment_options(orientation=self.orientation.value)))
         self.undo.on_click(g(lambda e: self.state.undo()))
         self.redo.on_click(g(lambda e: self.state.redo()))
@@ -623,11 +631,16 @@ class Studio:
         self.stats_md.content = (
             f"**{int(st['targets'])} targets** over {st['length'] * 1e3:.1f} mm  \n"
             f"step min / mean / max: {st['step_min'] * 1e3:.3f} / {st['step_mean'] * 1e3:.3f} / {st['step_max'] * 1e3:.3f} mm  \n"
-            f"max deviation: {st['deviation_max'] * 1e3:.4f} mm ({st['deviation_percent_max']:.4f} % of r)"
+            f"max chord error: **{float(np.max(d.chord)) * 1e3:.4f} mm** (the robot's straight moves "
+            "from the intended curve)  \n"
+            f"max target distance: {st['deviation_max'] * 1e3:.4f} mm ({st['deviation_percent_max']:.4f} % of r; "
+            "to the surface for curves from surface normals)"
         )
-        self.plot.data = (d.targets.s * 1e3, d.deviation_percent)
-        if self.view.color_mode == "deviation":
-            self.legend.content = f"green 0 → yellow → red {np.max(np.abs(d.deviation)) * 1e3:.4f} mm"
+        self.plot.data = (d.targets.s * 1e3, d.chord * 1e3, np.abs(d.deviation) * 1e3)
+        if self.view.color_mode == "chord error":
+            self.legend.content = f"chord error: green 0 → yellow → red {float(np.max(d.chord)) * 1e3:.4f} mm"
+        elif self.view.color_mode == "target distance":
+            self.legend.content = f"target distance: green 0 → yellow → red {np.max(np.abs(d.deviation)) * 1e3:.4f} mm"
         elif self.view.color_mode == "reachability":
             self.legend.content = REASON_HELP
         else:

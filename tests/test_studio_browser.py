@@ -273,3 +273,28 @@ def test_failing_target_shows_a_ghost_robot_with_the_reason(page, studio):
     screenshot(page, "05_failing_target_ghost.png")
     with studio.state.lock:
         studio.state.set_robot(base=np.eye(4))
+
+
+def test_targets_coloured_by_chord_error(page, studio):
+    with studio.state.lock:
+        studio.state.select("seam")
+    page.get_by_role("tab", name="Targets").click()
+    choose(page, "Colour by", "chord error")
+    wait_for(lambda: studio.view.color_mode == "chord error", what="the chord error colouring")
+    d = studio.state.derived("seam")
+    wait_for(lambda: "max chord error" in studio.stats_md.content, what="the chord statistics")
+    assert f"{float(np.max(d.chord)) * 1e3:.4f} mm" in studio.legend.content
+    xs, chord, dist = studio.plot.data
+    np.testing.assert_allclose(xs, d.targets.s * 1e3)
+    np.testing.assert_allclose(chord, d.chord * 1e3)
+    np.testing.assert_allclose(dist, np.abs(d.deviation) * 1e3)
+    kinds = set(d.kinds)
+    assert {"linear", "arc", "nagata", "nagata (normals)"} <= kinds
+    stretch_segment = d.targets.segment[1:]  # the move into a target belongs to that target's segment
+    for i, kind in enumerate(d.kinds):  # every kind has its chord error (0 only on lines)
+        assert bool(d.targets.chord_error[stretch_segment == i].max() > 0) == (kind != "linear")
+    for c in studio.server.get_clients().values():
+        c.camera.position = (0.62, -0.32, 0.33)
+        c.camera.look_at = (0.46, 0.0, 0.05)
+    time.sleep(3.0)
+    screenshot(page, "06_chord_error.png")

@@ -140,7 +140,7 @@ def test_reachability_and_colours(state):
     d = state.derived("seam")
     colors = colors_for("reachability", d.kinds, d.targets.segment, d.deviation, report.reason, 1e-3)
     assert colors.shape == (len(d.targets), 3) and np.all(colors == [40, 190, 70])
-    dev = colors_for("deviation", d.kinds, d.targets.segment, d.deviation, None, float(np.max(d.deviation)))
+    dev = colors_for("target distance", d.kinds, d.targets.segment, d.deviation, None, float(np.max(d.deviation)))
     assert tuple(dev[np.argmax(d.deviation)]) == (220, 30, 30)
     state.set_robot(base=np.array([[1, 0, 0, -0.5], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
     assert not state.reach("seam").ok.all()  # recomputed for the moved robot

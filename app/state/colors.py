@@ -1,11 +1,11 @@
-"""Target colours for the three colouring modes: segment kind, deviation, reachability."""
+"""Target colours for the colouring modes: segment kind, chord error, target distance, reachability."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
-COLOR_MODES = ("segment kind", "deviation", "reachability")
+COLOR_MODES = ("segment kind", "chord error", "target distance", "reachability")
 
 KIND_COLORS = {
     "linear": (40, 120, 255),
@@ -50,14 +50,15 @@ def colors_for(
         mode: one of :data:`COLOR_MODES`.
         kinds: kind label of each segment (keys of :data:`KIND_COLORS`).
         segment: segment index of each target, shape (N,).
-        deviation: distance of each target from its intended curve [m], shape (N,).
+        deviation: the measure shown in the two error modes [m], shape (N,): the chord error at
+            each target, or its distance from the intended curve.
         reasons: reachability reason of each target, or None when not checked.
-        full_scale: deviation [m] shown fully red.
+        full_scale: error [m] shown fully red.
     """
     if mode == "segment kind":
         table = np.array([KIND_COLORS[k] for k in kinds], dtype=np.uint8)
         return table[segment]
-    if mode == "deviation":
+    if mode in ("chord error", "target distance"):
         return deviation_colors(deviation, full_scale)
     if mode == "reachability":
         if reasons is None:

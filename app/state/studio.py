@@ -74,6 +74,8 @@ class Derived:
     """Distance of each target from its intended curve [m], shape (N,)."""
     deviation_percent: NDArray[np.float64]
     """Radial deviation in % of the radius for arc and three-point Nagata targets, else 0."""
+    chord: NDArray[np.float64]
+    """Chord error at each target: the larger of the moves into and out of it [m], shape (N,)."""
 
 
 @dataclass
@@ -87,6 +89,8 @@ class StudioState:
     step: float = 0.005
     spacing: str = "paper"
     orientation: str = "slerp"
+    tolerance: float | None = None
+    """Chord tolerance [m] for new segments; None: the step alone."""
     pending: list[Pick] = field(default_factory=list)
     history: list[str] = field(default_factory=list)
     future: list[str] = field(default_factory=list)
@@ -312,9 +316,17 @@ class StudioState:
         self._notify()
 
     def set_segment_options(
-        self, *, step: float | None = None, spacing: str | None = None, orientation: str | None = None
+        self,
+        *,
+        step: float | None = None,
+        spacing: str | None = None,
+        orientation: str | None = None,
+        tolerance: float | None = None,
     ) -> None:
-        """Set step k [m], spacing or orientation mode for new segments and the selected path's."""
+        """Set step k [m], spacing, orientation mode or chord tolerance [m] (0: none) for new
+        segments and the selected path's."""
+        if tolerance is not None and not (np.isfinite(tolerance) and 0.0 <= tolerance <= 1.0):
+            raise StudioError(f"chord tolerance must be between 0 (none) and 1000 mm, got {tolerance * 1e3!r} mm")
         if step is not None and not (np.isfinite(step) and 0.0 < step <= 10.0):
             raise StudioError(f"step must be between 0 and 10 m, got {step!r}")
         if spacing is not None and spacing not in ("paper", "uniform"):
@@ -330,10 +342,14 @@ class StudioState:
                     seg.spacing = spacing  # type: ignore[assignment]
                 if orientation is not None:
                     seg.orientation = orientation  # type: ignore[assignment]
+                if tolerance is not None:
+                    seg.tolerance = float(tolerance) if tolerance > 0 else None
             self.commit(doc)
         self.step = float(step) if step is not None else self.step
         self.spacing = spacing or self.spacing
         self.orientation = orientation or self.orientation
+        if tolerance is not None:
+            self.tolerance = float(tolerance) if tolerance > 0 else None
 
     def move_key_point(self, name: str, segment: int, index: int, position: Any) -> None:
         """Move a key point; a junction point moves in both segments that share it."""
@@ -437,6 +453,7 @@ class StudioState:
             spacing=self.spacing,  # type: ignore[arg-type]
             orientations=[q.tolist() for q in quats],
             orientation=self.orientation,  # type: ignore[arg-type]
+            tolerance=self.tolerance,
         )
         path.segments.append(seg)
         try:
@@ -471,7 +488,12 @@ class StudioState:
             elif len(seg.points) == 3:
                 pct[idx] = 100.0 * d / circle_from_points(*seg.points).radius
             dev[idx] = d
-        result = Derived(targets, kinds, dev, pct)
+        chord = np.zeros(len(targets))
+        if len(targets) > 1:
+            err = targets.chord_error
+            chord[:-1] = err
+            chord[1:] = np.maximum(chord[1:], err)
+        result = Derived(targets, kinds, dev, pct, chord)
         self._derived[name] = (key, result)
         return result
 

@@ -38,12 +38,16 @@ class TableSection:
     points: FloatArray
     """Targets of the section, shape (N, 3) [m]."""
     profile: DeviationProfile
+    chord_max: float = 0.0
+    """Largest chord error of the section's straight moves from the Nagata curve [m] (at the paper's k)."""
 
 
-def _sections(p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float) -> tuple[FloatArray, FloatArray, int]:
-    pts, s, s_mid, _ = nagata_positions(p1, p2, p3, step, "paper")
+def _sections(
+    p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float
+) -> tuple[FloatArray, FloatArray, int, tuple[float, float]]:
+    pts, s, s_mid, chord = nagata_positions(p1, p2, p3, step, "paper")
     split = int(np.searchsorted(s, s_mid))
-    return pts, s, split
+    return pts, s, split, (float(chord[:split].max()), float(chord[split:].max()))
 
 
 def _angle(p: FloatArray, q: FloatArray, centre: FloatArray) -> float:
@@ -62,12 +66,12 @@ def table1_sections(
     a1, a2 = np.radians(angles_deg)
     ang = np.array([0.0, a1, a1 + a2])
     p1, p2, p3 = (np.array([radius * np.cos(t), radius * np.sin(t), 0.0]) for t in ang)
-    pts, s, split = _sections(p1, p2, p3, radius * a1 / steps_first)
+    pts, s, split, chord = _sections(p1, p2, p3, radius * a1 / steps_first)
     first = circle_deviation(pts[: split + 1], p1, p2, p3, s[: split + 1])
     second = circle_deviation(pts[split:], p1, p2, p3, s[split:])
     return [
-        TableSection("first", float(angles_deg[0]), pts[: split + 1], first),
-        TableSection("second", float(angles_deg[1]), pts[split:], second),
+        TableSection("first", float(angles_deg[0]), pts[: split + 1], first, chord[0]),
+        TableSection("second", float(angles_deg[1]), pts[split:], second, chord[1]),
     ]
 
 
@@ -95,13 +99,13 @@ def table2_sections(half_width: float = 0.1, height: float = 0.05, steps_first: 
     p1, p2, p3 = np.array([-half_width, height, 0.0]), np.zeros(3), np.array([half_width, height, 0.0])
     circle = circle_from_points(p1, p2, p3)
     angle = _angle(p1, p2, circle.centre)
-    pts, s, split = _sections(p1, p2, p3, circle.radius * np.radians(angle) / steps_first)
+    pts, s, split, chord = _sections(p1, p2, p3, circle.radius * np.radians(angle) / steps_first)
     sections = []
-    for name, sl in (("first", slice(0, split + 1)), ("second", slice(split, None))):
+    for k, (name, sl) in enumerate((("first", slice(0, split + 1)), ("second", slice(split, None)))):
         sp = s[sl] - s[sl][0]
         err = _parabola_distance(pts[sl], curvature)
         profile = DeviationProfile(100.0 * sp / sp[-1], 100.0 * err / circle.radius, circle.radius)
-        sections.append(TableSection(name, angle, pts[sl], profile))
+        sections.append(TableSection(name, angle, pts[sl], profile, chord[k]))
     return sections
 
 
