@@ -183,6 +183,10 @@ class Studio:
             self.orientation = gui.add_dropdown(
                 "Orientation", ("slerp", "surface"), initial_value=self.state.orientation
             )
+            self.tool_x = gui.add_dropdown("Tool x", ("keys", "tangent"), initial_value="keys")
+            self.lead = gui.add_number("Lead (deg)", initial_value=0.0, min=-90.0, max=90.0, step=1.0)
+            self.tilt = gui.add_number("Tilt (deg)", initial_value=0.0, min=-90.0, max=90.0, step=1.0)
+            self.spin = gui.add_number("Spin (deg)", initial_value=0.0, min=-180.0, max=180.0, step=1.0)
             self.undo = gui.add_button("Undo")
             self.redo = gui.add_button("Redo")
             self.cancel = gui.add_button("Cancel picks")
@@ -303,6 +307,11 @@ class Studio:
         self.mode.on_update(g(self._on_mode))
         self.step_mm.on_update(g(lambda e: self.state.set_segment_options(step=float(self.step_mm.value) / 1e3)))
         self.spacing.on_update(g(lambda e: self.state.set_segment_options(spacing=self.spacing.value)))
+        self.tool_x.on_update(g(lambda e: self.state.set_segment_options(process={"tool_x": self.tool_x.value})))
+        for key, handle in (("lead_deg", self.lead), ("tilt_deg", self.tilt), ("spin_deg", self.spin)):
+            handle.on_update(
+                g(lambda e, key=key, handle=handle: self.state.set_segment_options(process={key: float(handle.value)}))
+            )
         self.tolerance_mm.on_update(
             g(lambda e: self.state.set_segment_options(tolerance=float(self.tolerance_mm.value) / 1e3))
         )

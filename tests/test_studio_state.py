@@ -286,3 +286,17 @@ def test_an_edit_that_cannot_be_autosaved_is_not_applied(state, tmp_path):
     with pytest.raises(StudioError, match="the edit is not applied"):
         state.new_path("p2")
     assert state.project_json() == before and state.history == []
+
+
+def test_process_angles_and_tolerance_apply_to_the_selected_path(state):
+    before = state.derived("seam").targets
+    state.set_segment_options(process={"tool_x": "tangent", "lead_deg": 10.0})
+    after = state.derived("seam").targets
+    z0, z1 = before.poses[:, :3, 2], after.poses[:, :3, 2]
+    lean = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", z0, z1), -1, 1)))
+    np.testing.assert_allclose(lean[1:], 10.0, atol=1e-6)  # the junction-free targets lean by the lead
+    assert all(s.lead_deg == 10.0 and s.tool_x == "tangent" for s in state._path(state.doc, "seam").segments)
+    state.set_segment_options(tolerance=0.00002)
+    assert state.derived("seam").targets.chord_error.max() <= 0.00002 * (1 + 1e-9)
+    with pytest.raises(StudioError, match="lead_deg must be within"):
+        state.set_segment_options(process={"lead_deg": 120.0})

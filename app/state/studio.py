@@ -98,6 +98,8 @@ class StudioState:
     lock: threading.RLock = field(default_factory=threading.RLock)
 
     def __post_init__(self) -> None:
+        self.process: dict[str, Any] = {}
+        """Process angles for new segments (tool_x, lead_deg, tilt_deg, spin_deg)."""
         self.offered_recovery: FilePath | None = None
         """A recovery file of unsaved work waiting for the user's choice (never overwritten meanwhile)."""
         self.calibration_report = ""
@@ -322,9 +324,18 @@ class StudioState:
         spacing: str | None = None,
         orientation: str | None = None,
         tolerance: float | None = None,
+        process: dict[str, Any] | None = None,
     ) -> None:
-        """Set step k [m], spacing, orientation mode or chord tolerance [m] (0: none) for new
+        """Set step k [m], spacing, orientation mode, chord tolerance [m] (0: none) or process
+        angles (``{"tool_x": ..., "lead_deg": ..., "tilt_deg": ..., "spin_deg": ...}``) for new
         segments and the selected path's."""
+        limits = {"lead_deg": 90.0, "tilt_deg": 90.0, "spin_deg": 180.0}
+        for key, value in (process or {}).items():
+            if key == "tool_x":
+                if value not in ("keys", "tangent"):
+                    raise StudioError(f"tool x must be 'keys' or 'tangent', got {value!r}")
+            elif key not in limits or not (np.isfinite(value) and abs(value) <= limits[key]):
+                raise StudioError(f"{key} must be within +-{limits.get(key, 0):g} degrees, got {value!r}")
         if tolerance is not None and not (np.isfinite(tolerance) and 0.0 <= tolerance <= 1.0):
             raise StudioError(f"chord tolerance must be between 0 (none) and 1000 mm, got {tolerance * 1e3!r} mm")
         if step is not None and not (np.isfinite(step) and 0.0 < step <= 10.0):
@@ -344,12 +355,15 @@ class StudioState:
                     seg.orientation = orientation  # type: ignore[assignment]
                 if tolerance is not None:
                     seg.tolerance = float(tolerance) if tolerance > 0 else None
+                for key, value in (process or {}).items():
+                    setattr(seg, key, value)
             self.commit(doc)
         self.step = float(step) if step is not None else self.step
         self.spacing = spacing or self.spacing
         self.orientation = orientation or self.orientation
         if tolerance is not None:
             self.tolerance = float(tolerance) if tolerance > 0 else None
+        self.process.update(process or {})
 
     def move_key_point(self, name: str, segment: int, index: int, position: Any) -> None:
         """Move a key point; a junction point moves in both segments that share it."""
@@ -454,6 +468,7 @@ class StudioState:
             orientations=[q.tolist() for q in quats],
             orientation=self.orientation,  # type: ignore[arg-type]
             tolerance=self.tolerance,
+            **self.process,
         )
         path.segments.append(seg)
         try:

@@ -61,6 +61,14 @@ class Segment:
     angle_tolerance: Any = None
     """Largest change of tool orientation between neighbouring targets [rad] (Slerp between the
     key orientations); None: no bound. The step k stays the upper bound either way."""
+    tool_x: str = "keys"
+    """"keys" (the key orientations' x) or "tangent" (tool x along the travel; see ``process``)."""
+    lead: float = 0.0
+    """Lead angle [rad]: the tool leans within the plane of travel (about tool y)."""
+    tilt: float = 0.0
+    """Tilt angle [rad]: the tool leans sideways (about tool x)."""
+    spin: float = 0.0
+    """Spin angle [rad] about the resulting tool z."""
 
     kind: ClassVar[str] = ""
     n_points: ClassVar[tuple[int, ...]] = ()
@@ -81,6 +89,17 @@ class Segment:
         object.__setattr__(self, "spacing", check_spacing(self.spacing))
         object.__setattr__(self, "tolerance", check_tolerance(self.tolerance))
         object.__setattr__(self, "angle_tolerance", check_tolerance(self.angle_tolerance, "angle_tolerance"))
+        if self.tool_x not in ("keys", "tangent"):
+            raise GeometryError(f"tool_x must be 'keys' or 'tangent', got {self.tool_x!r}")
+        for name, limit in (("lead", np.pi / 2), ("tilt", np.pi / 2), ("spin", np.pi)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not abs(value) <= limit:
+                raise GeometryError(f"{name} must be an angle in radians within +-{limit:.4f}, got {value!r}")
+
+    @property
+    def has_process_angles(self) -> bool:
+        """Whether tool x follows the travel or any of lead, tilt, spin is set."""
+        return self.tool_x != "keys" or bool(self.lead or self.tilt or self.spin)
 
     @property
     def start(self) -> FloatArray:

@@ -113,8 +113,11 @@ class Path:
                 )
         object.__setattr__(self, "segments", segs)
 
-    def discretize(self) -> Targets:
-        """All targets of the path, oriented, with the junction targets not duplicated."""
+    def discretize(self, *, process: bool = True) -> Targets:
+        """All targets of the path, oriented, with the junction targets not duplicated.
+
+        With ``process`` the segments' process angles are applied (see :func:`with_process_angles`).
+        """
         positions, quats, s_all, seg_ids, chords = [], [], [], [], []
         offset = 0.0
         total = 0
@@ -135,9 +138,37 @@ class Path:
             chords.append(sample.chord_error)
             offset += float(sample.s[-1])
         poses = poses_from(np.concatenate(positions), np.concatenate(quats))
-        return Targets(
+        targets = Targets(
             _readonly(poses),
             _readonly(np.concatenate(s_all)),
             _readonly(np.concatenate(seg_ids)),
             _readonly(np.concatenate(chords)),
         )
+        return with_process_angles(targets, self) if process else targets
+
+
+def with_process_angles(targets: Targets, path: Path) -> Targets:
+    """Targets with each segment's tool x, lead, tilt and spin applied (``cadpath.path.process``).
+
+    A segment's targets include the junction with the previous segment, for the direction of travel;
+    the junction's own orientation stays the earlier segment's.
+    """
+    from cadpath.path.process import apply_process
+
+    segs = [(i, seg) for i, seg in enumerate(path.segments) if seg.has_process_angles]
+    if not segs:
+        return targets
+    poses = targets.poses.copy()
+    for i, seg in segs:
+        idx = np.flatnonzero(targets.segment == i)
+        around = np.concatenate([[idx[0] - 1], idx]) if idx[0] > 0 else idx
+        rot = apply_process(
+            targets.poses[around, :3, :3],
+            targets.positions[around],
+            tool_x=seg.tool_x,
+            lead=seg.lead,
+            tilt=seg.tilt,
+            spin=seg.spin,
+        )
+        poses[idx, :3, :3] = rot[len(around) - len(idx) :]
+    return Targets(_readonly(poses), targets.s, targets.segment, targets.chord)

@@ -14,7 +14,7 @@ from cadpath.errors import CadpathError
 from cadpath.path.frames import frame_from_points, invert_pose
 from cadpath.path.orientation import rotations_from_approach
 from cadpath.path.segments import SEGMENT_KINDS, TOOL_DOWN, Segment
-from cadpath.path.targets import Path, Targets
+from cadpath.path.targets import Path, Targets, with_process_angles
 from cadpath.project.document import ProjectError, read_project, resolve_mesh, save_project
 from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc
 
@@ -29,6 +29,10 @@ def segment_from_doc(seg: SegmentDoc) -> Segment:
         "spacing": seg.spacing,
         "tolerance": seg.tolerance,
         "angle_tolerance": None if seg.angle_tolerance_deg is None else float(np.radians(seg.angle_tolerance_deg)),
+        "tool_x": seg.tool_x,
+        "lead": float(np.radians(seg.lead_deg)),
+        "tilt": float(np.radians(seg.tilt_deg)),
+        "spin": float(np.radians(seg.spin_deg)),
     }
     if seg.normals is not None:
         kwargs["normals"] = seg.normals
@@ -130,12 +134,13 @@ class Project:
             return self._targets[key]
         path = self.build_path(name)
         try:
-            targets = path.discretize()
+            targets = path.discretize(process=False)
+            surface = [i for i, s in enumerate(doc.segments) if s.orientation == "surface"]
+            if surface:
+                targets = surface_oriented(targets, surface, self.cell())
+            targets = with_process_angles(targets, path)
         except CadpathError as err:
             raise ProjectError(f"path {name!r}: {err}") from err
-        surface = [i for i, s in enumerate(doc.segments) if s.orientation == "surface"]
-        if surface:
-            targets = surface_oriented(targets, surface, self.cell())
         if len(self._targets) > 64:
             self._targets.clear()
         self._targets[key] = targets

@@ -48,7 +48,8 @@ def migrate(data: dict[str, Any], source: str) -> dict[str, Any]:
 
     Version 0 (the drafts before the first release) named a segment's kind ``type``, called arcs
     ``circular`` and gave the step in millimetres as ``step_mm``. Version 2 added the optional
-    segment fields ``tolerance`` [m] and ``angle_tolerance_deg``.
+    segment fields ``tolerance`` [m], ``angle_tolerance_deg``, ``tool_x``, ``lead_deg``, ``tilt_deg``
+    and ``spin_deg``.
     """
     version = data.get("version")
     if version == 0:
@@ -72,7 +73,7 @@ def migrate(data: dict[str, Any], source: str) -> dict[str, Any]:
                     seg["step"] = float(step) / 1000.0
         data["version"] = 1
     if data.get("version") == 1:
-        # version 2 added the optional per-segment tolerances: a version-1 document is valid as it is
+        # version 2 added optional per-segment fields: a version-1 document is valid as it is
         data = dict(data, version=2)
     return data
 

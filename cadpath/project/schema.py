@@ -1,4 +1,4 @@
-"""The project document's schema (pydantic), version 2 (version 2 added the segments' tolerances).
+"""The project document's schema (pydantic), version 2 (version 2 added the segments' tolerances and process angles).
 
 Points are in the world frame [m]; poses are 4x4 row lists; quaternions are ``wxyz``. Every model
 forbids unknown fields, so a typo is an error with the field's path rather than silently ignored.
@@ -101,6 +101,10 @@ class SegmentDoc(_Model):
     angle_tolerance_deg: float | None = Field(
         default=None, gt=0.0, le=180.0, description="largest tool turn between neighbouring targets [deg]"
     )
+    tool_x: Literal["keys", "tangent"] = "keys"
+    lead_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="lean within the plane of travel [deg]")
+    tilt_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="sideways lean [deg]")
+    spin_deg: float = Field(default=0.0, ge=-180.0, le=180.0, description="turn about the tool axis [deg]")
 
     _finite = field_validator("points", "normals", "orientations")(lambda v: v if v is None else _check_finite(v))
 
