@@ -62,9 +62,13 @@ def main() -> None:
     t_tol, adaptive = best_of(lambda: build(100 * step, tol).discretize())
     n_f, n_t = len(fixed), len(adaptive)  # type: ignore[arg-type]
     print(f"path: {length:.2f} m of arcs and Nagata curves")
-    print(f"fixed step {step * 1e6:.3f} um:      {n_f:>9,} targets, max chord {tol * 1e9:.3f} nm, {t_fixed * 1e3:8.1f} ms")
+    print(
+        f"fixed step {step * 1e6:.3f} um:      {n_f:>9,} targets, max chord {tol * 1e9:.3f} nm, {t_fixed * 1e3:8.1f} ms"
+    )
     chord = float(adaptive.chord_error.max())  # type: ignore[attr-defined]
-    print(f"tolerance {tol * 1e9:.3f} nm, k x100: {n_t:>9,} targets, max chord {chord * 1e9:.3f} nm, {t_tol * 1e3:8.1f} ms")
+    print(
+        f"tolerance {tol * 1e9:.3f} nm, k x100: {n_t:>9,} targets, max chord {chord * 1e9:.3f} nm, {t_tol * 1e3:8.1f} ms"
+    )
     print(f"ratio tolerance-driven / fixed step: {t_tol / t_fixed:.2f}x (goal <= 2x); targets {n_t / n_f:.3f}x")
 
 

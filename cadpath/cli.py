@@ -47,7 +47,7 @@ def _cmd_discretize(args: argparse.Namespace) -> int:
         world = project.targets(name)
         framed, _ = project.targets_in_frame(name)
         frame = project.path_doc(name).frame or "world"
-        print(format_summary(path, world))
+        print(format_summary(path, world, project.cell() if project.doc.cell else None))
         print(f"targets expressed in frame {frame!r}\n")
         chunks.append(targets_csv(framed, frame_name=frame, path_name=name, header=not chunks))
     if args.output:

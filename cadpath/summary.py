@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,8 +30,9 @@ class SegmentRow:
     """Largest chord error: distance of the intended curve from a straight move between targets [m]."""
 
 
-def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
-    """One :class:`SegmentRow` per segment of ``path``."""
+def segment_rows(path: Path, targets: Targets, surface: Any = None) -> list[SegmentRow]:
+    """One :class:`SegmentRow` per segment of ``path``; with ``surface`` (a
+    :class:`~cadpath.cell.Cell`) a curve from surface normals is measured from the surface."""
     rows = []
     for i, seg in enumerate(path.segments):
         idx = np.flatnonzero(targets.segment == i)
@@ -39,6 +41,9 @@ def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
         pts = targets.positions[idx]
         steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         dev = segment_deviation(seg, pts)
+        if dev is None and surface is not None:
+            closest, _, _ = surface.closest(pts)
+            dev = np.linalg.norm(pts - closest, axis=1)
         chord = None if targets.chord is None else targets.chord[idx[:-1]]
         kind = seg.kind if seg.kind != "nagata" else f"nagata ({'normals' if len(seg.points) == 2 else '3 points'})"
         rows.append(
@@ -57,14 +62,14 @@ def segment_rows(path: Path, targets: Targets) -> list[SegmentRow]:
     return rows
 
 
-def format_summary(path: Path, targets: Targets) -> str:
+def format_summary(path: Path, targets: Targets, surface: Any = None) -> str:
     """A fixed-width table of :func:`segment_rows` in millimetres, and the totals."""
     head = (
         f"{'#':>2}  {'kind':<20}{'targets':>8}{'length mm':>11}{'step min':>10}{'mean':>8}{'max':>8}{'max dev mm':>12}"
         f"{'chord mm':>10}"
     )
     lines = [f"path {path.name!r}", head, "-" * len(head)]
-    for r in segment_rows(path, targets):
+    for r in segment_rows(path, targets, surface):
         dev = "n/a" if r.deviation_max is None else f"{r.deviation_max * 1e3:.4f}"
         chord = "n/a" if r.chord_max is None else f"{r.chord_max * 1e3:.4f}"
         lines.append(
@@ -82,6 +87,7 @@ def format_summary(path: Path, targets: Targets) -> str:
     lines.append(
         "steps: straight-line distance between targets; dev: distance of the targets from the intended line or"
     )
-    lines.append("circle; chord: the error the robot makes between targets, the largest distance of the intended curve")
-    lines.append("from the straight move")
+    where = "" if surface is not None else ", n/a without the cell"
+    lines.append(f"circle, or from the surface for curves from surface normals{where}; chord: the error the robot")
+    lines.append("makes between targets, the largest distance of the intended curve from the straight move")
     return "\n".join(lines)

@@ -58,3 +58,18 @@ def test_bad_process_angles_are_refused():
     along = (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0)  # tool z along +x: the travel itself
     with pytest.raises(GeometryError, match="the tool axis is along the direction of travel"):
         Path([LinearSegment([[0, 0, 0], [0.1, 0, 0]], orientations=along, tool_x="tangent")]).discretize()
+
+
+@pytest.mark.parametrize(("lead", "tilt"), [(0.3, 0.0), (0.0, -0.4), (0.2, 0.25)])
+def test_lead_and_tilt_read_back_on_an_arc(lead, tilt):
+    r = 0.05
+    pts = [[r * math.cos(a), r * math.sin(a), 0.0] for a in (0.0, 1.0, 2.0)]
+    seg = ArcSegment(pts, orientations=DOWN, step=0.001, tool_x="tangent", lead=lead, tilt=tilt)
+    t = Path([seg]).discretize()
+    phi = np.arctan2(t.positions[:, 1], t.positions[:, 0])
+    travel = np.column_stack([-np.sin(phi), np.cos(phi), np.zeros_like(phi)])  # the circle's tangent
+    down = np.array([0.0, 0.0, -1.0])
+    z = t.poses[1:-1, :3, 2]
+    side = np.cross(down, travel[1:-1])
+    np.testing.assert_allclose(np.arcsin(np.clip(-np.einsum("ij,ij->i", z, side), -1, 1)), tilt, atol=2e-4)
+    np.testing.assert_allclose(np.arctan2(np.einsum("ij,ij->i", z, travel[1:-1]), z @ down), lead, atol=2e-4)
