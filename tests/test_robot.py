@@ -123,3 +123,17 @@ def test_threaded_batches_equal_one_batch(ur5):
     chunked = ur5.solve_ik(poses)
     np.testing.assert_array_equal(chunked.q, whole.q)
     np.testing.assert_array_equal(chunked.valid, whole.valid)
+
+
+def test_joint_frames_match_pinocchio():
+    import pinocchio as pin
+
+    robot = load_robot("ur10")
+    q = np.random.default_rng(3).uniform(-3, 3, (7, 6))
+    frames = robot.chain.joint_frames(np.ascontiguousarray(q.T))
+    data = robot.model.createData()
+    for k in range(len(q)):
+        pin.forwardKinematics(robot.model, data, q[k])
+        for j, (rot, pos) in enumerate(frames):
+            np.testing.assert_allclose(rot[:, :, k], data.oMi[j + 1].rotation, atol=1e-12)
+            np.testing.assert_allclose(pos[:, k], data.oMi[j + 1].translation, atol=1e-12)

@@ -49,8 +49,11 @@ class Chain:
         placements[0] = np.linalg.inv(base.placement.homogeneous) @ placements[0]
         return cls(np.array(placements), tuple(axes), model.frames[fid].placement.homogeneous.copy())
 
-    def forward(self, qt: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Tip poses for configurations ``qt`` (n, M) [rad] (joint-major): R (3, 3, M), p (3, M) [m]."""
+    def _walk(
+        self, qt: FloatArray, keep: list[tuple[FloatArray, FloatArray]] | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """The last joint's frame for configurations ``qt`` (n, M); with ``keep``, a copy of every
+        joint's frame (after its rotation) is appended to it."""
         m = qt.shape[1]
         cos, sin = np.cos(qt), np.sin(qt)
         first = self.placements[0]
@@ -69,32 +72,20 @@ class Chain:
             np.multiply(col_b, cos[i], out=col_b)
             col_b -= np.multiply(col_a, sin[i], out=t2)
             rot[:, a] = t1
-        return _compose_const(rot, pos, self.tip, t1)
+            if keep is not None:
+                keep.append((rot.copy(), pos.copy()))
+        return rot, pos
+
+    def forward(self, qt: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tip poses for configurations ``qt`` (n, M) [rad] (joint-major): R (3, 3, M), p (3, M) [m]."""
+        rot, pos = self._walk(qt)
+        return _compose_const(rot, pos, self.tip, np.empty_like(pos))
 
     def joint_frames(self, qt: FloatArray) -> list[tuple[FloatArray, FloatArray]]:
         """Each joint's frame after its rotation, for configurations ``qt`` (n, M) [rad]:
         ``[(R (3, 3, M), p (3, M))]`` in the base frame, one per joint."""
-        m = qt.shape[1]
-        cos, sin = np.cos(qt), np.sin(qt)
-        first = self.placements[0]
-        rot = np.empty((3, 3, m))
-        rot[:] = first[:3, :3][:, :, None]
-        pos = np.empty((3, m))
-        pos[:] = first[:3, 3][:, None]
-        t1, t2 = np.empty((3, m)), np.empty((3, m))
-        frames = []
-        for i, axis in enumerate(self.axes):
-            if i > 0:
-                rot, pos = _compose_const(rot, pos.copy(), self.placements[i], t1)
-            a, b = [(1, 2), (2, 0), (0, 1)][axis]
-            rot = rot.copy()
-            col_a, col_b = rot[:, a], rot[:, b]
-            np.multiply(col_a, cos[i], out=t1)
-            t1 += np.multiply(col_b, sin[i], out=t2)
-            np.multiply(col_b, cos[i], out=col_b)
-            col_b -= np.multiply(col_a, sin[i], out=t2)
-            rot[:, a] = t1
-            frames.append((rot, pos.copy()))
+        frames: list[tuple[FloatArray, FloatArray]] = []
+        self._walk(qt, frames)
         return frames
 
     def forward_matrices(self, q: FloatArray) -> FloatArray:
