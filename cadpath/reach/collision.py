@@ -188,8 +188,11 @@ class CollisionChecker:
             return []
         start, end = self._tip
         tool = self.robot.fk(q)
-        axis = tool[:, :3, 2]
-        origins = tool[:, :3, 3] - (np.linalg.norm(self.robot.tcp[:3, 3]) - start) * axis
+        offset = self.robot.tcp[:3, 3]
+        full = float(np.linalg.norm(offset))
+        # the flange-to-TCP direction in the world: R_world_flange @ offset / |offset|
+        axis = np.einsum("nij,j->ni", tool[:, :3, :3], self.robot.tcp[:3, :3].T @ (offset / full))
+        origins = tool[:, :3, 3] - (full - start) * axis
         length = end - start
         out = []
         for name, mesh in self.meshes.items():
@@ -197,10 +200,17 @@ class CollisionChecker:
             near = np.flatnonzero(np.all((origins >= lo - length) & (origins <= hi + length), axis=1))
             hit = np.zeros(len(q), dtype=bool)
             if near.size:
+                o, d = origins[near], axis[near]
                 with self._query_lock:  # the ray engine is not thread-safe
-                    locs, rays, _ = mesh.ray.intersects_location(origins[near], axis[near], multiple_hits=False)
-                if len(rays):
-                    dist = np.einsum("ij,ij->i", locs - origins[near][rays], axis[near][rays])
+                    tri = np.asarray(mesh.ray.intersects_first(o, d))
+                rays = np.flatnonzero(tri >= 0)
+                if rays.size:
+                    # distance along the ray to the hit triangle's plane, in float64
+                    normal = mesh.face_normals[tri[rays]]
+                    corner = mesh.triangles[tri[rays], 0]
+                    along = np.einsum("ij,ij->i", normal, d[rays])
+                    safe = np.where(np.abs(along) > 1e-12, along, 1.0)
+                    dist = np.einsum("ij,ij->i", normal, corner - o[rays]) / safe
                     hit[near[rays[dist <= length]]] = True
             out.append((hit, name))
         return out
