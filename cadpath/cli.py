@@ -120,6 +120,50 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from pathlib import Path as FilePath
+
+    from cadpath.optimize import optimize_tool_rotation, rotation_keys
+    from cadpath.project import Project, save_project
+    from cadpath.reach import CollisionChecker, check_reachability
+
+    project = _open(args.project)
+    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    if name is None:
+        raise CadpathError("the project has no paths to optimize")
+    try:
+        range_deg, step_deg = (float(v) for v in args.rotation.split(":"))
+    except ValueError:
+        raise CadpathError(f"--rotation must be RANGE:STEP in degrees, e.g. 180:5, got {args.rotation!r}") from None
+    robot = project.robot()
+    checker = CollisionChecker(robot, project.cell().world_meshes())
+    doc = project.doc.model_copy(deep=True)
+    path_doc = next(p for p in doc.paths if p.name == name)
+    path_doc.tool_rotation = None  # optimise from the authored orientation
+    base = project.derive(doc)
+    targets = base.targets(name)
+    before = check_reachability(robot, targets, cell=checker)
+    _progress(f"searching {2 * range_deg / step_deg + 1:.0f} rotations x 8 branches at {len(targets)} targets")
+    result = optimize_tool_rotation(robot, targets, range_deg=range_deg, step_deg=step_deg, cell=checker)
+    print(
+        f"path {name!r}: reachable {before.fraction * 100:.1f} % as authored, {result.report.fraction * 100:.1f} % optimised"
+    )
+    if not result.feasible:
+        for why in result.why.values():
+            print(f"blocked: {why}")
+    path_doc.tool_rotation = rotation_keys(targets.s, result.angles_deg)
+    out = FilePath(args.output) if args.output else FilePath(args.project).with_suffix(".optimized.json")
+    if out.resolve().parent != FilePath(args.project).resolve().parent:
+        raise CadpathError(
+            f"write {out} beside the project ({FilePath(args.project).resolve().parent}): its mesh paths are relative"
+        )
+    check = Project(doc, project.folder)
+    check.targets(name)
+    save_project(doc, out)
+    _progress(f"wrote {out} ({len(path_doc.tool_rotation)} rotation keys)")
+    return 0 if bool(result.report.ok.all()) else 1
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -220,6 +264,13 @@ def build_parser(return_subparsers: bool = False) -> Any:
     exp.add_argument("--payload-kg", type=float, default=1.0, help="tool mass [kg] (default 1)")
     exp.add_argument("--force", action="store_true", help="export even with unreachable targets (listed in the file)")
     exp.set_defaults(func=_cmd_export)
+
+    opt = sub.add_parser("optimize", help="turn the tool about its own axis so that the robot reaches the path")
+    opt.add_argument("project", help="project JSON file")
+    opt.add_argument("--path", help="the path (default: the first)")
+    opt.add_argument("--rotation", default="180:5", help="RANGE:STEP of the tool rotation [deg] (default 180:5)")
+    opt.add_argument("-o", "--output", help="the optimised project (default: PROJECT.optimized.json beside it)")
+    opt.set_defaults(func=_cmd_optimize)
 
     sim = sub.add_parser("simulate", help="simulate a force-controlled contact run along a path (every controller)")
     sim.add_argument("project", help="project JSON file")

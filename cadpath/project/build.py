@@ -139,6 +139,14 @@ class Project:
             if surface:
                 targets = surface_oriented(targets, surface, self.cell())
             targets = with_process_angles(targets, path)
+            if doc.tool_rotation:
+                from cadpath.optimize.rotation import rotate_about_tool_z
+
+                keys = np.asarray(doc.tool_rotation, dtype=np.float64)
+                angles = np.radians(np.interp(targets.s, keys[:, 0], keys[:, 1]))
+                rotated = rotate_about_tool_z(np.asarray(targets.poses), angles)
+                rotated.flags.writeable = False
+                targets = Targets(rotated, targets.s, targets.segment, targets.chord)
         except CadpathError as err:
             raise ProjectError(f"path {name!r}: {err}") from err
         if len(self._targets) > 64:

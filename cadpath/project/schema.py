@@ -130,6 +130,10 @@ class PathDoc(_Model):
     name: Name
     frame: Name | None = Field(default=None, description="work frame the targets are expressed in on export")
     segments: list[SegmentDoc] = Field(default_factory=list)
+    tool_rotation: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = Field(
+        default=None,
+        description="[s [m], angle [deg]] keys of the tool's turn about its own axis, linear in arc length",
+    )
 
 
 class ProjectDoc(_Model):
