@@ -52,6 +52,19 @@ def _tables_markdown() -> str:
     return "\n".join(rows)
 
 
+def _optimization_map(result: Any) -> np.ndarray:
+    """The optimisation map: target index (x) x angle (y, up), reachable green, not grey, the
+    chosen rotation black; 2 pixels a cell, at most 400 targets wide (sampled)."""
+    ok = np.asarray(result.state_ok)  # (N, K)
+    n, k = ok.shape
+    cols = np.unique(np.linspace(0, n - 1, min(n, 400)).round().astype(int))
+    img = np.where(ok[cols].T[::-1, :, None], np.array([60, 190, 90], np.uint8), np.array([200, 200, 200], np.uint8))
+    grid = np.asarray(result.grid_deg)
+    rows = k - 1 - np.argmin(np.abs(grid[None, :] - np.asarray(result.angles_deg)[cols, None]), axis=1)
+    img[rows, np.arange(len(cols))] = 0
+    return np.repeat(np.repeat(img, 3, axis=0), 2, axis=1)
+
+
 def _surface_image(rules: str) -> np.ndarray:
     """The Fuzzy-PI control surface as an RGB image (e to the right, de up): blue -1, white 0, red +1."""
     from cadpath.control.fuzzy import control_surface
@@ -234,6 +247,14 @@ class Studio:
             self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
             self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
             self.reach_md = gui.add_markdown("Not checked yet.")
+        with tabs.add_tab("Optimise"):
+            gui.add_markdown("Turn the tool about its own axis so that the robot reaches the path.")
+            self.opt_range = gui.add_number("Range (± deg)", initial_value=180.0, min=0.0, max=180.0, step=5.0)
+            self.opt_step = gui.add_number("Step (deg)", initial_value=5.0, min=0.5, max=90.0, step=0.5)
+            self.opt_run = gui.add_button("Run optimisation")
+            self.opt_apply = gui.add_button("Apply to the path")
+            self.opt_md = gui.add_markdown("Not run yet.")
+            self.opt_map = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8), format="png")
         with tabs.add_tab("Simulate"):
             self.sim_force = gui.add_number("Set-point (N)", initial_value=10.0, min=0.1, max=500.0, step=0.5)
             self.sim_tol = gui.add_number("Tolerance (N)", initial_value=3.0, min=0.0, max=100.0, step=0.5)
@@ -335,6 +356,8 @@ class Studio:
         self.scrub.on_update(g(self._on_scrub))
         self.failing.on_update(g(self._on_failing))
         self.export_button.on_click(g(self._on_export))
+        self.opt_run.on_click(g(self._on_optimize))
+        self.opt_apply.on_click(g(self._on_apply_rotation))
         self.export_approach.on_update(g(self._on_approach))
         self.sim_run.on_click(g(self._on_simulate))
         self.replay_play.on_click(g(self._on_play))
@@ -543,6 +566,25 @@ class Studio:
 
         self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-replay")
         self._playing.start()
+
+    def _on_optimize(self, event: Any) -> None:
+        name = self._selected()
+        before = self.state.reach(name)
+        result = self.state.optimize_rotation(
+            name, range_deg=float(self.opt_range.value), step_deg=float(self.opt_step.value)
+        )
+        self.opt_map.image = _optimization_map(result)
+        verdict = "a sequence exists" if result.feasible else "blocked: " + "; ".join(result.why.values())
+        self.opt_md.content = (
+            f"**{name}**: reachable {before.fraction * 100:.1f} % now, {result.report.fraction * 100:.1f} % with the "
+            f"optimised rotation ({verdict}).  \nMap: target (right) x angle (up); green reachable, grey not, "
+            "black the chosen rotation. *Apply* stores it in the path (undoable)."
+        )
+        self._set_status(f"optimised {name!r}: {before.fraction * 100:.1f} % -> {result.report.fraction * 100:.1f} %")
+
+    def _on_apply_rotation(self, event: Any) -> None:
+        self.state.apply_rotation()
+        self._set_status("applied the optimised tool rotation")
 
     def _on_approach(self, event: Any) -> None:
         value = float(self.export_approach.value)

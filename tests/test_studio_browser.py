@@ -298,3 +298,25 @@ def test_targets_coloured_by_chord_error(page, studio):
         c.camera.look_at = (0.46, 0.0, 0.05)
     time.sleep(3.0)
     screenshot(page, "06_chord_error.png")
+
+
+def test_optimise_panel_runs_shows_the_map_and_applies(page, studio):
+    with studio.state.lock:
+        studio.state.select("seam")
+    page.get_by_role("tab", name="Optimise").click()
+    box = page.get_by_label("Step (deg)", exact=True)
+    box.fill("15")
+    box.press("Enter")
+    wait_for(lambda: float(studio.opt_step.value) == 15.0, what="the step field")
+    page.get_by_role("button", name="Run optimisation").click()
+    wait_for(lambda: studio.state.optimization is not None and "optimised" in studio.status_text, timeout=120)
+    name, result = studio.state.optimization
+    assert name == "seam" and result.feasible and "with the optimised rotation" in studio.opt_md.content
+    assert studio.opt_map.image.shape[0] == 3 * len(result.grid_deg)
+    page.get_by_role("button", name="Apply to the path").click()
+    wait_for(lambda: studio.state._path(studio.state.doc, "seam").tool_rotation, what="the applied rotation")
+    time.sleep(1.0)
+    screenshot(page, "07_optimise_map.png")
+    with studio.state.lock:
+        studio.state.undo()
+    assert studio.state._path(studio.state.doc, "seam").tool_rotation is None

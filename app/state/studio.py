@@ -110,6 +110,8 @@ class StudioState:
         self.config: dict[str, int] = {}
         """Pinned IK configuration for the reachability check, e.g. {"elbow": 1}."""
         self.simulation: tuple[str, dict[str, Any]] | None = None
+        self.optimization: tuple[str, Any] | None = None
+        """The last tool-rotation search: (path, :class:`cadpath.optimize.RotationResult`)."""
         self._derived: dict[str, tuple[str, Derived]] = {}
         self._reach: dict[str, tuple[str, Any]] = {}
         self._robot: tuple[str, Any, Any] | None = None
@@ -561,6 +563,35 @@ class StudioState:
         }
 
     # -- robot -------------------------------------------------------------------------------
+
+    # -- optimisation ------------------------------------------------------------------------
+
+    def optimize_rotation(self, name: str, *, range_deg: float = 180.0, step_deg: float = 5.0) -> Any:
+        """Search the tool rotation about its own axis for a path (from its authored orientation);
+        the result is kept in :attr:`optimization` until applied."""
+        from cadpath.optimize import optimize_tool_rotation
+
+        doc = self._edit()
+        path = self._path(doc, name)
+        path.tool_rotation = None
+        authored = self.project.derive(doc).targets(name)
+        robot, checker = self.robot()
+        result = optimize_tool_rotation(
+            robot, authored, range_deg=range_deg, step_deg=step_deg, cell=checker, options=None
+        )
+        self.optimization = (name, result)
+        return result
+
+    def apply_rotation(self) -> None:
+        """Store the last optimisation's angles in its path (undoable)."""
+        from cadpath.optimize import rotation_keys
+
+        if self.optimization is None:
+            raise StudioError("run the optimisation first")
+        name, result = self.optimization
+        doc = self._edit()
+        self._path(doc, name).tool_rotation = rotation_keys(result.targets.s, result.angles_deg)
+        self.commit(doc)
 
     def set_robot(self, *, model: str | None = None, base: Any = None, tcp: Any = None) -> None:
         doc = self._edit()
