@@ -119,17 +119,16 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
     _wait_idle(studio)
     assert len(studio.state.doc.paths) == paths0 + clicks  # every New path applied
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
-    # a burst from one client: 100 edits per second for 5 s; the last value wins
-    end = time.time() + 5.0
+    # a burst from one client: 500 edits at up to 100 per second (the socket slows a busy server's
+    # sender down, so the count is fixed rather than the duration); the last value wins
     sent = 0
-    while time.time() < end:
+    while sent < 500:
         x = float(-300 - (sent % 97))
         a.update(studio.base_xyz, (x, 0.0, 0.0))
         last_x = x
         sent += 1
         time.sleep(0.01)
     _wait_idle(studio)
-    assert sent > 300
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
     assert studio.internal_errors == []
     assert studio.state.project_json() == Path(studio.state.recovery_path).read_text()  # autosaved as shown

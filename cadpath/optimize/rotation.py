@@ -25,7 +25,6 @@ from cadpath.errors import GeometryError
 from cadpath.path.targets import Targets
 from cadpath.reach.check import check_reachability
 from cadpath.reach.report import ReachOptions
-from cadpath.robot import ur_ik
 
 
 @dataclass(frozen=True)
@@ -201,6 +200,11 @@ def optimize_tool_rotation(
     return RotationResult(np.degrees(angles), rotated, report, float(cost), feasible, blocking, why, grid, state_ok)
 
 
+_TWO_PI = 2.0 * np.pi
+#: IK branches by their wrist sign (bit 1 of the branch index, see ``ur_ik.branch_signs``).
+_WRIST_GROUPS = (np.array([0, 1, 4, 5]), np.array([2, 3, 6, 7]))
+
+
 def _viterbi(
     q: FloatArray,
     valid: NDArray[np.bool_],
@@ -212,38 +216,47 @@ def _viterbi(
 ) -> tuple[NDArray[np.int64] | None, float, int]:
     """The cheapest allowed sequence ``(path (N, 2) of (angle, branch), cost, last target reached)``.
 
-    Transitions are taken per angle offset (at most ``step_limit`` between neighbours), each a
-    (K, 8 from, 8 to) block, so the work per target is K x 8 x 8 x the offsets.
+    Transitions are taken per angle offset (at most ``step_limit`` between neighbours) and per
+    wrist sign (a wrist flip turns joints 4 and 6 by about pi, always a jump when the jump limit is
+    below 2.5 rad), each a (K, 4 from, 4 to) block over the angles that are alive on both sides.
     """
+    if jump >= 2.5:
+        raise GeometryError(f"the jump threshold must be below 2.5 rad for this search, got {jump!r}")
     n, k = valid.shape[:2]
     full_circle = k > 1 and abs((rad[-1] - rad[0]) + (rad[1] - rad[0]) - 2 * np.pi) < 1e-9
     step = float(rad[1] - rad[0]) if k > 1 else 0.0
-    offsets = [0] if k == 1 else [d for d in range(-k + 1, k) if abs(d) * step <= step_limit]
+    offsets = np.array([0] if k == 1 else [d for d in range(-k + 1, k) if abs(d) * step <= step_limit])
+    groups = np.stack(_WRIST_GROUPS)  # (2, 4) branch indices
+    idx = np.arange(k)
+    src = idx[None, :] - offsets[:, None]  # (D, K): the angle each target angle comes from
+    src_ok = np.ones_like(src, dtype=bool) if full_circle else (src >= 0) & (src < k)
+    src = src % k
+    angle_cost = (w.angle * np.abs(offsets) * step)[:, None, None, None, None]
+    d_count = len(offsets)
     total = np.where(valid[0], state_cost[0], np.inf)  # (K, 8)
     back_a = np.zeros((n, k, 8), dtype=np.int64)
     back_b = np.zeros((n, k, 8), dtype=np.int64)
-    idx = np.arange(k)
     for i in range(1, n):
         if not np.isfinite(total).any():
             return None, float("inf"), i - 1
+        # from (offset D, target angle K, wrist 2, 4 branches) to (K, wrist 2, 4 branches)
+        qa = q[i - 1][src][:, :, groups]  # (D, K, 2, 4, 6)
+        qb = q[i][:, groups]  # (K, 2, 4, 6)
+        diff = qb[None, :, :, None, :, :] - qa[:, :, :, :, None, :]  # (D, K, 2, 4 from, 4 to, 6)
+        dq = np.abs(diff - _TWO_PI * np.round(diff / _TWO_PI))
+        cost = total[src][:, :, groups][..., None] + w.joint * dq.sum(axis=5) + angle_cost
+        cost[dq.max(axis=5) > jump] = np.inf
+        cost[~src_ok] = np.inf
+        flat = np.moveaxis(cost, 0, 2).reshape(k, 2, d_count * 4, 4)  # (K, 2, D * 4 from, 4 to)
+        pick = np.argmin(flat, axis=2)  # (K, 2, 4 to)
+        value = np.take_along_axis(flat, pick[:, :, None, :], axis=2)[:, :, 0]
+        d_idx, f_idx = np.divmod(pick, 4)
         best = np.full((k, 8), np.inf)
         best_a = np.zeros((k, 8), dtype=np.int64)
         best_b = np.zeros((k, 8), dtype=np.int64)
-        for d in offsets:
-            src = idx - d  # the angle each target angle comes from
-            ok = (src >= 0) & (src < k) if not full_circle else np.ones(k, dtype=bool)
-            src = src % k
-            qa = q[i - 1][src]  # (K, 8, 6): from states, indexed by the destination angle
-            dq = np.abs(ur_ik.wrap(q[i][:, None, :, :] - qa[:, :, None, :]))  # (K, 8 from, 8 to, 6)
-            cost = total[src][:, :, None] + w.joint * dq.sum(axis=3) + w.angle * abs(d) * step
-            cost[dq.max(axis=3) > jump] = np.inf
-            cost[~ok] = np.inf
-            pick = np.argmin(cost, axis=1)  # (K, 8 to)
-            value = np.take_along_axis(cost, pick[:, None, :], axis=1)[:, 0]
-            better = value < best
-            best = np.where(better, value, best)
-            best_a = np.where(better, src[:, None], best_a)
-            best_b = np.where(better, pick, best_b)
+        best[:, groups] = value
+        best_a[:, groups] = src[d_idx, idx[:, None, None]]
+        best_b[:, groups] = groups[np.arange(2)[None, :, None], f_idx]
         total = best + np.where(valid[i], state_cost[i], np.inf)
         back_a[i], back_b[i] = best_a, best_b
     if not np.isfinite(total).any():
