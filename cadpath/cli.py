@@ -143,6 +143,22 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     base = project.derive(doc)
     targets = base.targets(name)
     before = check_reachability(robot, targets, cell=checker)
+    if args.base:
+        from cadpath.optimize import optimize_base
+
+        try:
+            (x0, x1), (y0, y1), (w0, w1) = ([float(v) for v in part.split(":")] for part in args.base.split(","))
+        except ValueError:
+            raise CadpathError(f"--base must be x0:x1,y0:y1,yaw0:yaw1 (m, m, deg), got {args.base!r}") from None
+        _progress("searching the base placement")
+        placed = optimize_base(robot, targets, x=(x0, x1), y=(y0, y1), yaw_deg=(w0, w1), cell=checker)
+        print(
+            f"base: x {placed.x:.4f} m, y {placed.y:.4f} m, yaw {placed.yaw_deg:.2f} deg: "
+            f"reachable {placed.report.fraction * 100:.1f} %"
+        )
+        doc.robot.base = placed.base.tolist()
+        robot = project.derive(doc).robot()
+        checker = CollisionChecker(robot, project.cell().world_meshes())
     _progress(f"searching {2 * range_deg / step_deg + 1:.0f} rotations x 8 branches at {len(targets)} targets")
     result = optimize_tool_rotation(robot, targets, range_deg=range_deg, step_deg=step_deg, cell=checker)
     print(
@@ -269,6 +285,7 @@ def build_parser(return_subparsers: bool = False) -> Any:
     opt.add_argument("project", help="project JSON file")
     opt.add_argument("--path", help="the path (default: the first)")
     opt.add_argument("--rotation", default="180:5", help="RANGE:STEP of the tool rotation [deg] (default 180:5)")
+    opt.add_argument("--base", help="also place the base in x0:x1,y0:y1,yaw0:yaw1 [m, m, deg] (z up, height kept)")
     opt.add_argument("-o", "--output", help="the optimised project (default: PROJECT.optimized.json beside it)")
     opt.set_defaults(func=_cmd_optimize)
 
@@ -299,7 +316,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 #: Options whose values may start with "-" (negative coordinates), glued as --opt=value.
-_SIGNED_VALUES = ("--taught", "--home-deg")
+_SIGNED_VALUES = ("--taught", "--home-deg", "--base")
 
 
 def _glue_values(argv: list[str]) -> list[str]:

@@ -132,3 +132,38 @@ def test_cli_optimize_writes_a_project_with_the_rotation(tmp_path, capsys):
     np.testing.assert_allclose(t1.positions, t0.positions, atol=1e-12)
     np.testing.assert_allclose(t1.poses[:, :3, 2], t0.poses[:, :3, 2], atol=1e-12)
     assert main(["optimize", str(folder / "project.json"), "--rotation", "fast"]) == 2
+
+
+def test_base_placement_reaches_a_path_out_of_reach_from_the_origin():
+    from cadpath.optimize import optimize_base
+
+    robot = load_robot("ur5")
+    t = Path([LinearSegment([[1.3, -0.1, 0.05], [1.3, 0.1, 0.05]], orientations=(0, 1, 0, 0), step=0.02)]).discretize()
+    assert check_reachability(robot, t, collisions=False).fraction == 0.0
+    res = optimize_base(robot, t, x=(0.5, 1.0), y=(-0.4, 0.4), collisions=False)
+    assert res.report.fraction == 1.0
+    assert 0.5 <= res.x <= 1.0 and -0.4 <= res.y <= 0.4 and -180 <= res.yaw_deg <= 180
+    np.testing.assert_allclose(res.base[:3, 2], [0, 0, 1], atol=1e-12)  # z up
+    placed = load_robot("ur5", base=res.base)
+    assert check_reachability(placed, t, collisions=False).ok.all()
+
+
+def test_cli_optimize_places_the_base(tmp_path, capsys):
+    import json
+    import shutil
+    from pathlib import Path as FilePath
+
+    from app.cli import main
+    from cadpath.project import Project
+
+    folder = tmp_path / "demo"
+    shutil.copytree(FilePath(__file__).resolve().parents[1] / "assets" / "demo", folder)
+    data = json.loads((folder / "project.json").read_text())
+    data["robot"]["base"][0][3] = -0.35  # half of the seam is out of reach
+    (folder / "project.json").write_text(json.dumps(data))
+    args = ["optimize", str(folder / "project.json"), "--rotation", "180:30", "--base", "-0.4:0.1,-0.3:0.3,-180:180"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "reachable 50.0 % as authored, 100.0 % optimised" in out
+    base = np.asarray(Project.open(folder / "project.optimized.json").doc.robot.base)
+    assert -0.4 <= base[0, 3] <= 0.1 and -0.3 <= base[1, 3] <= 0.3

@@ -1,0 +1,121 @@
+"""Where to put the robot: the base pose (z up) that reaches the most of a path, then the margins."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cadpath.checks import FloatArray
+from cadpath.errors import GeometryError
+from cadpath.path.targets import Targets
+from cadpath.reach.check import check_reachability
+
+
+@dataclass(frozen=True, eq=False)
+class BaseResult:
+    """The chosen base and what it gives."""
+
+    base: FloatArray
+    """``T_world_base`` (z up), shape (4, 4) [m]."""
+    x: float
+    y: float
+    yaw_deg: float
+    report: Any
+    """:class:`~cadpath.reach.ReachReport` from that base (with collisions when asked)."""
+    evaluated: int
+    """How many base poses were checked."""
+
+
+def _pose(x: float, y: float, z: float, yaw: float) -> FloatArray:
+    t = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    t[:2, :2] = [[c, -s], [s, c]]
+    t[:3, 3] = [x, y, z]
+    return t
+
+
+def _range(value: Any, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise GeometryError(f"{name} must be a (low, high) pair of numbers, got {value!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+        raise GeometryError(f"{name} must be finite with low <= high, got {value!r}")
+    return lo, hi
+
+
+def optimize_base(
+    robot: Any,
+    targets: Targets,
+    *,
+    x: Any,
+    y: Any,
+    yaw_deg: Any = (-180.0, 180.0),
+    z: float | None = None,
+    cell: Mapping[str, Any] | Any = None,
+    collisions: bool = True,
+    grid: int = 7,
+    yaw_steps: int = 12,
+) -> BaseResult:
+    """The base pose in the region that maximises the reachable fraction, then the smallest
+    joint-limit and singularity margins: a grid over x, y and yaw, then a pattern search around
+    the best (halving the steps). The grid is checked without collisions; the best few are
+    checked with them when ``collisions``.
+
+    Args:
+        robot: the robot (its TCP and model; its base is what is searched).
+        targets: the path's targets in the world.
+        x, y: (low, high) of the base position [m].
+        yaw_deg: (low, high) of the rotation about z [deg].
+        z: the base height [m]; default the robot's current one.
+        cell: cell meshes or a :class:`~cadpath.reach.CollisionChecker` for the final check.
+    """
+    from dataclasses import replace as _replace
+
+    from cadpath.reach import CollisionChecker
+
+    xr, yr, wr = _range(x, "x"), _range(y, "y"), _range(yaw_deg, "yaw_deg")
+    height = float(robot.base[2, 3]) if z is None else float(z)
+    count = 0
+
+    def score(px: float, py: float, yaw: float) -> tuple[float, float]:
+        nonlocal count
+        count += 1
+        placed = _replace(robot, base=_pose(px, py, height, np.radians(yaw)))
+        rep = check_reachability(placed, targets, collisions=False)
+        margin = float(np.min(rep.singularity_ratio)) if len(rep) else 0.0
+        return rep.fraction, min(margin, 10.0)
+
+    cands = []
+    yaws = np.linspace(wr[0], wr[1], yaw_steps, endpoint=(wr[1] - wr[0]) < 359.999) if wr[1] > wr[0] else [wr[0]]
+    for px in np.linspace(*xr, grid):
+        for py in np.linspace(*yr, grid):
+            for yaw in yaws:
+                cands.append((score(px, py, yaw), float(px), float(py), float(yaw)))
+    cands.sort(key=lambda c: c[0], reverse=True)
+    best = cands[0]
+    steps = [(xr[1] - xr[0]) / max(grid - 1, 1), (yr[1] - yr[0]) / max(grid - 1, 1), (wr[1] - wr[0]) / len(yaws)]
+    for _ in range(6):  # pattern search: try a step each way, halve when nothing improves
+        improved = False
+        for axis in range(3):
+            for sign in (-1.0, 1.0):
+                trial = [best[1], best[2], best[3]]
+                trial[axis] += sign * steps[axis]
+                if not (xr[0] <= trial[0] <= xr[1] and yr[0] <= trial[1] <= yr[1] and wr[0] <= trial[2] <= wr[1]):
+                    continue
+                s = score(*trial)
+                if s > best[0]:
+                    best, improved = (s, trial[0], trial[1], trial[2]), True
+        if not improved:
+            steps = [v / 2 for v in steps]
+    base = _pose(best[1], best[2], height, np.radians(best[3]))
+    placed = _replace(robot, base=base)
+    checker = None
+    if collisions:
+        checker = cell if isinstance(cell, CollisionChecker) and cell.robot is placed else None
+        checker = checker or CollisionChecker(placed, cell.meshes if isinstance(cell, CollisionChecker) else cell)
+    report = check_reachability(placed, targets, cell=checker, collisions=collisions)
+    return BaseResult(base, best[1], best[2], best[3], report, count)
