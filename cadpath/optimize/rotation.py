@@ -233,19 +233,25 @@ def _viterbi(
     src = src % k
     angle_cost = (w.angle * np.abs(offsets) * step)[:, None, None, None, None]
     d_count = len(offsets)
+    qj = np.ascontiguousarray(np.moveaxis(q, -1, 0))  # (6, N, K, 8): joint-major
     total = np.where(valid[0], state_cost[0], np.inf)  # (K, 8)
     back_a = np.zeros((n, k, 8), dtype=np.int64)
     back_b = np.zeros((n, k, 8), dtype=np.int64)
     for i in range(1, n):
         if not np.isfinite(total).any():
             return None, float("inf"), i - 1
-        # from (offset D, target angle K, wrist 2, 4 branches) to (K, wrist 2, 4 branches)
-        qa = q[i - 1][src][:, :, groups]  # (D, K, 2, 4, 6)
-        qb = q[i][:, groups]  # (K, 2, 4, 6)
-        diff = qb[None, :, :, None, :, :] - qa[:, :, :, :, None, :]  # (D, K, 2, 4 from, 4 to, 6)
-        dq = np.abs(diff - _TWO_PI * np.round(diff / _TWO_PI))
-        cost = total[src][:, :, groups][..., None] + w.joint * dq.sum(axis=5) + angle_cost
-        cost[dq.max(axis=5) > jump] = np.inf
+        # from (offset D, target angle K, wrist 2, 4 branches) to (K, wrist 2, 4 branches), joint by
+        # joint on contiguous blocks (a reduction over a last axis of 6 is slow in numpy)
+        cost = total[src][:, :, groups][..., None] + angle_cost  # (D, K, 2, 4 from, 1)
+        largest = np.zeros((d_count, k, 2, 4, 4))
+        for j in range(6):
+            qa = qj[j, i - 1][src][:, :, groups]  # (D, K, 2, 4)
+            qb = qj[j, i][:, groups]  # (K, 2, 4)
+            diff = qb[None, :, :, None, :] - qa[..., None]  # (D, K, 2, 4 from, 4 to)
+            diff = np.abs(diff - _TWO_PI * np.round(diff * (1.0 / _TWO_PI)))
+            cost = cost + w.joint * diff
+            np.maximum(largest, diff, out=largest)
+        cost[largest > jump] = np.inf
         cost[~src_ok] = np.inf
         flat = np.moveaxis(cost, 0, 2).reshape(k, 2, d_count * 4, 4)  # (K, 2, D * 4 from, 4 to)
         pick = np.argmin(flat, axis=2)  # (K, 2, 4 to)
