@@ -172,10 +172,12 @@ def optimize_tool_rotation(
         hit = np.flatnonzero(checker.colliding(q[np.arange(n), ai, bi]))
         if not hit.size:
             break
-        for t_i in hit.tolist():  # check every allowed state of a colliding target at once
-            a_idx, b_idx = np.nonzero(valid[t_i])
-            bad = checker.colliding(q[t_i, a_idx, b_idx])
-            valid[t_i, a_idx[bad], b_idx[bad]] = False
+        # check every allowed state of the colliding targets, in one batch (neighbouring targets
+        # stay together, so the broad phase's chunks stay tight)
+        t_idx, a_idx, b_idx = np.nonzero(valid[hit])
+        t_idx = hit[t_idx]
+        bad = checker.colliding(q[t_idx, a_idx, b_idx])
+        valid[t_idx[bad], a_idx[bad], b_idx[bad]] = False
     state_ok = valid.any(axis=2)
     if path is None:
         block = int(reached)
