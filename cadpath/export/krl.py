@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cadpath.export.job import ExportJob
-from cadpath.export.motion import blend_radii
+from cadpath.export.motion import Move, blend_radii
 from cadpath.export.names import Namer
 from cadpath.export.rapid import point_prefix
 from cadpath.export.rotations import euler_zyx_deg
@@ -32,7 +32,7 @@ def _names(job: ExportJob) -> tuple[Namer, str, str]:
     return names, prog, point_prefix(names, ("XP", "XPT", "XCP"))
 
 
-def krl_src(job: ExportJob) -> str:
+def _src(job: ExportJob, moves: list[Move], prog: str, pp: str, names: Namer) -> str:
     """The ``.src``: ``$BASE`` (the work frame relative to the robot's base frame), ``$TOOL``, a
     ``PTP`` to the approach point, ``LIN`` and ``CIRC`` moves with ``C_DIS``.
 
@@ -42,8 +42,6 @@ def krl_src(job: ExportJob) -> str:
     down at the printed precision and at most half the distance to each neighbouring move's end,
     and the approach point, the first and last target and the retract point are reached exactly.
     """
-    names, prog, pp = _names(job)
-    moves = job.moves()
     ends = np.round(np.stack([m.pose[:3, 3] for m in moves]) * _MM, _DIGITS)
     radii = blend_radii(ends, [m.exact for m in moves], job.blend * _MM, _APO_QUANTUM)
     lines = [f"DEF {prog}()"]
@@ -86,14 +84,13 @@ def krl_src(job: ExportJob) -> str:
     return "\n".join(lines) + "\n"
 
 
-def krl_dat(job: ExportJob) -> str:
+def _dat(job: ExportJob, moves: list[Move], prog: str, pp: str) -> str:
     """The ``.dat``: one ``DECL E6POS`` per move end and via point (mm, degrees), external axes 0."""
-    _, prog, pp = _names(job)
     lines = [f"DEFDAT {prog}"]
     if job.home is not None:
         axes = ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(job.home)))
         lines.append(f"  DECL E6AXIS {pp}HOME={{{axes},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}")
-    for m in job.moves():
+    for m in moves:
         if m.via is not None:
             lines.append(f"  DECL E6POS {pp}{m.tag}V={_e6pos(m.via)}")
         lines.append(f"  DECL E6POS {pp}{m.tag}={_e6pos(m.pose)}")
@@ -103,7 +100,9 @@ def krl_dat(job: ExportJob) -> str:
 
 def krl(job: ExportJob) -> str:
     """Both files in one text, ``.src`` first, split at :data:`SEPARATOR` (see :func:`split_krl`)."""
-    return krl_src(job) + SEPARATOR + krl_dat(job)
+    names, prog, pp = _names(job)
+    moves = job.moves()
+    return _src(job, moves, prog, pp, names) + SEPARATOR + _dat(job, moves, prog, pp)
 
 
 def split_krl(text: str) -> tuple[str, str]:

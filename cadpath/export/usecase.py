@@ -27,7 +27,8 @@ from cadpath.robot.controller import controller_base
 #: Spacing of the checked poses along the approach and retract lines [m].
 APPROACH_CHECK_STEP = 0.005
 
-_LANGUAGE = {"urscript": "urscript", "rapid": "rapid", "krl": "krl"}
+#: Formats that are programs in a robot language (named by :class:`~cadpath.export.names.Namer`).
+_LANGUAGES = ("urscript", "rapid", "krl")
 
 
 @dataclass(frozen=True)
@@ -134,8 +135,8 @@ def _check_options(opt: ExportOptions) -> None:
 
 def file_stem(name: str, fmt: str) -> str:
     """The file name stem of an export: the program's name in its language (KRL: DEF name = file name)."""
-    if fmt in _LANGUAGE:
-        return Namer(_LANGUAGE[fmt]).name(name, "path")
+    if fmt in _LANGUAGES:
+        return Namer(fmt).name(name, "path")
     return ascii_identifier(name, "path")
 
 
