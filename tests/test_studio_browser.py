@@ -264,11 +264,14 @@ def test_failing_target_shows_a_ghost_robot_with_the_reason(page, studio):
         "!!window.__viserMutable.nodeRefFromName['/failure']",
         timeout=30000,
     )
-    label = page.evaluate(
+    expected = f"target {last}: {report.reason[last]}"
+    label_js = (
         "() => JSON.stringify(window.__viserSceneTree.getState()['/failure/label'] ?? null, (k, v) => "
         "(v instanceof Object && !(v instanceof Array) && Object.keys(v).length > 50) ? undefined : v)"
     )
-    assert f"target {last}: {report.reason[last]}" in label
+    # an earlier target's label may still be shown while the new one is on its way
+    page.wait_for_function(f"() => ({label_js})().includes({expected!r})", timeout=30000)
+    assert expected in page.evaluate(label_js)
     time.sleep(1.0)
     screenshot(page, "05_failing_target_ghost.png")
     with studio.state.lock:
@@ -283,7 +286,9 @@ def test_targets_coloured_by_chord_error(page, studio):
     wait_for(lambda: studio.view.color_mode == "chord error", what="the chord error colouring")
     d = studio.state.derived("seam")
     wait_for(lambda: "max chord error" in studio.stats_md.content, what="the chord statistics")
-    assert f"{float(np.max(d.chord)) * 1e3:.4f} mm" in studio.legend.content
+    # the handler sets the view's mode before it redraws the panels: wait for the legend itself
+    expected = f"{float(np.max(d.chord)) * 1e3:.4f} mm"
+    wait_for(lambda: expected in studio.legend.content, what="the chord error legend")
     xs, chord, dist = studio.plot.data
     np.testing.assert_allclose(xs, d.targets.s * 1e3)
     np.testing.assert_allclose(chord, d.chord * 1e3)
