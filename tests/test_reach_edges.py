@@ -4,6 +4,7 @@ wrist singularity, shoulder cylinder, full stretch, joint limits; and the tool t
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import trimesh
 import ur_analytic_ik
@@ -156,3 +157,28 @@ def test_the_broad_phase_never_changes_a_verdict():
     for batch in (q, smooth):
         got, want = fast.colliding(batch), exact.colliding(batch)
         assert want.any() and (got == want).all()
+
+
+def test_pairs_the_kinematics_keeps_apart_never_collide():
+    from cadpath.project import Project
+
+    project = Project.open(__import__("pathlib").Path(__file__).resolve().parents[1] / "assets/demo/project.json")
+    checker = CollisionChecker(project.robot(), project.cell().world_meshes())
+    apart = checker.pairs_kept_apart
+    assert ("wrist_2_link_0", "ee_link_0") in apart and ("ee_link_0", "tool") in apart
+    assert ("forearm_link_0", "tool") not in apart  # three joints apart: these can meet
+    geom, names = checker.geometry, checker.pair_names
+    data = geom.createData()
+    model = checker.robot.model
+    mdata = model.createData()
+    rng = np.random.default_rng(11)
+    for k, pair in enumerate(names):
+        if pair not in apart:
+            continue
+        for j in range(len(names)):
+            if j == k:
+                data.activateCollisionPair(j)
+            else:
+                data.deactivateCollisionPair(j)
+        for q in rng.uniform(model.lowerPositionLimit, model.upperPositionLimit, (3000, 6)):
+            assert not pin.computeCollisions(model, mdata, geom, data, q, True), (pair, q)

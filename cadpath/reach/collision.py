@@ -123,16 +123,18 @@ class CollisionChecker:
 
     def _prepare_broad_phase(self, base_inv: FloatArray) -> None:
         """Bounding spheres of the robot's geometry (a few along each long link, in their joints'
-        frames) and boxes of the parts (in the robot's base frame)."""
+        frames), boxes of groups of each part's triangles (in the robot's base frame), and the
+        robot-robot pairs that cannot come into contact (dropped)."""
         objs = self.geometry.geometryObjects
         self._part_box: dict[int, tuple[FloatArray, FloatArray]] = {}
+        """part geometry -> leaf boxes (lo (L, 3), hi (L, 3)) of its triangles"""
         self._spheres: dict[int, tuple[int, FloatArray, FloatArray]] = {}
         """geometry -> (joint, centres (K, 3) in the joint's frame, radii (K,))"""
         for i, g in enumerate(objs):
             if g.name.startswith("cell:"):
                 mesh = self.meshes[g.name[5:]]
                 verts = np.asarray(mesh.vertices) @ base_inv[:3, :3].T + base_inv[:3, 3]
-                self._part_box[i] = (verts.min(axis=0), verts.max(axis=0))
+                self._part_box[i] = _leaf_boxes(verts[np.asarray(mesh.faces)])
                 continue
             g.geometry.computeLocalAABB()
             box = g.geometry.aabb_local
@@ -147,39 +149,131 @@ class CollisionChecker:
             centres = local @ place[:3, :3].T + place[:3, 3]
             self._spheres[i] = (int(g.parentJoint), centres, np.full(k, float(np.linalg.norm(piece)) / 2))
         self._pairs = [(p.first, p.second) for p in self.geometry.collisionPairs]
+        self._never = np.array([self._cannot_touch(a, b) for a, b in self._pairs], dtype=bool)
+        self._tested = {
+            g for k, pair in enumerate(self._pairs) if not self._never[k] for g in pair if g not in self._part_box
+        }
+        parts = list(self._part_box)
+        self._part_row = {g: row for row, g in enumerate(parts)}
+        if parts:
+            self._leaves = tuple(np.concatenate([self._part_box[g][side] for g in parts]) for side in (0, 1))
+            self._leaf_starts = np.cumsum([0] + [len(self._part_box[g][0]) for g in parts[:-1]])
+        else:
+            self._leaves = (np.zeros((0, 3)), np.zeros((0, 3)))
+            self._leaf_starts = np.zeros(0, dtype=np.int64)
+
+    def _cannot_touch(self, a: int, b: int) -> bool:
+        """Whether two robot geometries are kept apart by the kinematics alone.
+
+        Two bodies on the same joint have a fixed relative pose: apart there (or touching by
+        construction, like the tool on the flange) means never to be tested. Two bodies one joint
+        apart are swept through that joint's range in 1 degree steps: if their distance always
+        exceeds what the joint's motion between two samples can move any point of the child body
+        (its furthest point from the joint times the step), they never touch.
+        """
+        if a in self._part_box or b in self._part_box:
+            return False
+        ja, jb = self._spheres[a][0], self._spheres[b][0]
+        if ja > jb:
+            a, b, ja, jb = b, a, jb, ja
+        model = self.robot.model
+        if jb == ja:
+            return True  # a fixed relative pose: a contact there would be in every configuration
+        if model.parents[jb] != ja:
+            return False
+        _, centres, radii = self._spheres[b]
+        reach = float(np.max(np.linalg.norm(centres, axis=1) + radii))  # from the joint's axis
+        step = np.radians(1.0)
+        lo, hi = float(model.lowerPositionLimit[jb - 1]), float(model.upperPositionLimit[jb - 1])
+        q = pin.neutral(model)
+        data, geom_data = model.createData(), self.geometry.createData()
+        objs = self.geometry.geometryObjects
+        request = coal.DistanceRequest()
+        for angle in np.arange(lo, hi + step, step):
+            q[jb - 1] = angle
+            pin.updateGeometryPlacements(model, data, self.geometry, geom_data, q)
+            result = coal.DistanceResult()
+            place_a, place_b = geom_data.oMg[a], geom_data.oMg[b]
+            coal.distance(
+                objs[a].geometry,
+                coal.Transform3s(place_a.rotation, place_a.translation),
+                objs[b].geometry,
+                coal.Transform3s(place_b.rotation, place_b.translation),
+                request,
+                result,
+            )
+            if result.min_distance <= reach * step:
+                return False
+        return True
 
     def _sphere_centres(self, q: FloatArray) -> dict[int, FloatArray]:
         """Centres of every robot geometry's spheres in the base frame, ``{geometry: (K, 3, M)}``."""
         frames = self.robot.chain.joint_frames(np.ascontiguousarray(q.T))
         out = {}
         for i, (j, centres, _) in self._spheres.items():
+            if i not in self._tested:
+                continue
             if j == 0:
                 out[i] = np.repeat(centres[:, :, None], len(q), axis=2)
-            else:
-                rot, pos = frames[j - 1]
-                out[i] = np.einsum("abm,kb->kam", rot, centres) + pos[None]
+                continue
+            rot, pos = frames[j - 1]  # (3, 3, M), (3, M)
+            c = np.empty((len(centres), 3, len(q)))
+            for k, (x, y, z) in enumerate(centres):  # R @ centre + p, one sphere at a time
+                c[k] = pos + rot[:, 0] * x + rot[:, 1] * y + rot[:, 2] * z
+            out[i] = c
         return out
 
     #: Consecutive configurations whose bounding volumes are swept together in the broad phase.
     CHUNK = 128
+    #: Batches this small go to the narrow phase directly.
+    FEW = 32
 
     def _active_pairs(self, q: FloatArray) -> NDArray[np.bool_]:
-        """Which pairs may touch in each chunk of :attr:`CHUNK` consecutive configurations,
-        shape (P, chunks): each sphere's box swept over the chunk (inflated by its radius) against
-        the other's swept boxes or the part's box. Conservative: a pair left out of a chunk cannot
-        collide in any of its configurations."""
-        starts = np.arange(0, len(q), self.CHUNK)
+        """Which pairs may touch in each configuration, shape (M, P).
+
+        Conservative: a pair left out of a configuration cannot collide in it. Per chunk of
+        :attr:`CHUNK` consecutive configurations, each sphere's box swept over the chunk (inflated
+        by its radius) is tested against the other body's swept boxes or the boxes of the part's
+        triangle groups; robot-robot pairs that pass are then tested sphere against sphere in
+        each configuration of the chunk. Pairs the kinematics keeps apart are never tested.
+        """
+        m = len(q)
+        active = np.zeros((m, len(self._pairs)), dtype=bool)
+        if m <= self.FEW:  # the broad phase would cost more than it saves
+            active[:] = ~self._never
+            return active
+        starts = np.arange(0, m, self.CHUNK)
+        chunk_of = np.arange(m) // self.CHUNK
+        centres = self._sphere_centres(q)
         boxes = {}
-        for i, c in self._sphere_centres(q).items():
+        for i, c in centres.items():
             r = self._spheres[i][2][:, None, None]
             boxes[i] = (np.minimum.reduceat(c, starts, axis=2) - r, np.maximum.reduceat(c, starts, axis=2) + r)
-        for i, (lo, hi) in self._part_box.items():
-            boxes[i] = (lo[None, :, None], hi[None, :, None])
-        active = np.zeros((len(self._pairs), len(starts)), dtype=bool)
+        # every robot body against the triangle groups of all parts at once: (parts, chunks)
+        leaf_lo, leaf_hi = self._leaves[0][:, :, None], self._leaves[1][:, :, None]  # (L, 3, 1)
+        near_parts = {}
+        for i, (alo, ahi) in boxes.items() if self._part_box else ():
+            overlap = np.all((alo[:, None] <= leaf_hi[None] + 1e-6) & (leaf_lo[None] <= ahi[:, None] + 1e-6), axis=2)
+            near_parts[i] = np.logical_or.reduceat(overlap.any(axis=0), self._leaf_starts, axis=0)
         for k, (a, b) in enumerate(self._pairs):
-            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]  # (K, 3, C) or (1, 3, 1)
+            if self._never[k]:
+                continue
+            if b in self._part_box:
+                active[:, k] = near_parts[a][self._part_row[b]][chunk_of]
+                continue
+            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]  # (K, 3, C)
             overlap = np.all((alo[:, None] <= bhi[None] + 1e-6) & (blo[None] <= ahi[:, None] + 1e-6), axis=2)
-            active[k] = overlap.any(axis=(0, 1))
+            near = overlap.any(axis=(0, 1))
+            if not near.any():
+                continue
+            rows = np.flatnonzero(near[chunk_of])
+            ca, cb = centres[a][:, :, rows], centres[b][:, :, rows]  # (K, 3, R)
+            hit = np.zeros(len(rows), dtype=bool)
+            for ra, xa in zip(self._spheres[a][2], ca, strict=True):
+                for rb, xb in zip(self._spheres[b][2], cb, strict=True):
+                    d = xa - xb
+                    hit |= d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= (ra + rb + 1e-6) ** 2
+            active[rows, k] = hit
         return active
 
     def _tip_hits(self, q: FloatArray) -> list[tuple[NDArray[np.bool_], str]]:
@@ -216,6 +310,11 @@ class CollisionChecker:
         return out
 
     @property
+    def pairs_kept_apart(self) -> list[tuple[str, str]]:
+        """The robot pairs the broad phase never tests: the kinematics keeps them apart."""
+        return [pair for pair, never in zip(self.pair_names, self._never, strict=True) if never]
+
+    @property
     def pair_names(self) -> list[tuple[str, str]]:
         """Names of the two objects of every checked pair."""
         objs = self.geometry.geometryObjects
@@ -229,14 +328,18 @@ class CollisionChecker:
         """
         if len(q) == 0:
             return np.zeros(0, dtype=bool)
-        active = self._active_pairs(q) if self.broad_phase else np.ones((len(self._pairs), 1), dtype=bool)
-        chunk_of = np.arange(len(q)) // (self.CHUNK if self.broad_phase else len(q))
+        every = np.ones((len(q), len(self._pairs)), dtype=bool)
+        active = self._active_pairs(q) if self.broad_phase else every
         out = np.zeros(len(q), dtype=bool)
-        sets, which = np.unique(active.T, axis=0, return_inverse=True)
-        for s_idx, pair_set in enumerate(sets):
+        # group the configurations by their set of pairs, a row of bits as one opaque key
+        packed = np.ascontiguousarray(np.packbits(active, axis=1))
+        keys = packed.view(np.dtype((np.void, packed.shape[1]))).ravel()
+        sets, first, which = np.unique(keys, return_index=True, return_inverse=True)
+        for s_idx in range(len(sets)):
+            pair_set = active[first[s_idx]]
             if not pair_set.any():
                 continue
-            rows = np.flatnonzero(which.ravel()[chunk_of] == s_idx)
+            rows = np.flatnonzero(which.ravel() == s_idx)
             for data in self.pool.getGeometryDatas():
                 for k, on in enumerate(pair_set):
                     if on:
@@ -279,6 +382,28 @@ class CollisionChecker:
         outward = np.asarray(mesh.face_normals[tri[0]])
         inside = float((tcp - closest[0]) @ outward) < 0.0
         return float(dist[0]) if inside else None
+
+
+def _leaf_boxes(tris: FloatArray, leaves: int = 32) -> tuple[FloatArray, FloatArray]:
+    """Boxes (lo (L, 3), hi (L, 3)) around groups of triangles ``tris`` (F, 3, 3), split at the
+    median of their centroids along the longest side until there are about ``leaves`` groups.
+    Boxes of the surface, not of the volume: like the triangle-mesh narrow phase, they see
+    a link that touches a part's surface."""
+    centroids = tris.mean(axis=1)
+    groups = [np.arange(len(tris))]
+    while len(groups) < leaves:
+        big = max(range(len(groups)), key=lambda g: len(groups[g]))
+        idx = groups[big]
+        if len(idx) < 2:
+            break
+        c = centroids[idx]
+        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        order = idx[np.argsort(c[:, axis], kind="stable")]
+        half = len(order) // 2
+        groups[big : big + 1] = [order[:half], order[half:]]
+    lo = np.array([tris[g].reshape(-1, 3).min(axis=0) for g in groups])
+    hi = np.array([tris[g].reshape(-1, 3).max(axis=0) for g in groups])
+    return lo, hi
 
 
 def _pretty(name: str) -> str:
