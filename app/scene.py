@@ -36,6 +36,8 @@ class SceneView:
         self.frame_nodes: list[Any] = []
         self.key_nodes: list[Any] = []
         self.keys_key: str | None = None
+        self.edges_key: str | None = None
+        self.edge_nodes: list[Any] = []
         self.gizmo: Any = None
         self.ghosts: dict[str, Any] = {}
         """A see-through robot per failure reason, in the reason's colour (loaded when first needed)."""
@@ -74,7 +76,23 @@ class SceneView:
             )
             handle.on_click(self.on_click)
             self.cell_nodes.append(handle)
+        for name in self.state.project.step_parts():  # exact B-rep edges, picked in the Edge mode
+            brep, pose = self.state.project.brep(name), self.state.project.part_pose(name)
+            pieces = [np.stack([line[:-1], line[1:]], axis=1) for line in brep.polylines(5e-4) if len(line) > 1]
+            if not pieces:
+                continue
+            pts = np.concatenate(pieces) @ pose[:3, :3].T + pose[:3, 3]
+            self.cell_nodes.append(
+                self.server.scene.add_line_segments(
+                    f"/cell/{name}_edges",
+                    pts.astype(np.float32),
+                    colors=(30, 40, 60),
+                    thickness=2.0,
+                    thickness_units="screen",
+                )
+            )
         self.cell_key = key
+        self.edges_key = None
 
     # -- frames ------------------------------------------------------------------------------
 
@@ -270,6 +288,40 @@ class SceneView:
         self.draw_cell()
         self.draw_frames()
         self.draw_paths()
+        self.draw_picked_edges()
+
+    def draw_picked_edges(self) -> None:
+        """The B-rep edges the selected path follows, highlighted."""
+        name = self.state.selected_path
+        names = self.state.path_names()
+        refs = []
+        if name in names:
+            refs = [(s.part, s.edge) for s in self.state._path(self.state.doc, name).segments if s.kind == "edge"]
+        key = str(refs)
+        if key == self.edges_key:
+            return
+        self.edges_key = key
+        for node in self.edge_nodes:
+            node.remove()
+        self.edge_nodes = []
+        pieces = []
+        for part, edge in refs:
+            if part is None or edge is None:
+                continue
+            brep, pose = self.state.project.brep(part), self.state.project.part_pose(part)
+            line = brep.edge(edge).dense(2e-4) @ pose[:3, :3].T + pose[:3, 3]
+            if len(line) > 1:
+                pieces.append(np.stack([line[:-1], line[1:]], axis=1))
+        if pieces:
+            self.edge_nodes.append(
+                self.server.scene.add_line_segments(
+                    "/picked_edges",
+                    np.concatenate(pieces).astype(np.float32),
+                    colors=(255, 140, 0),
+                    thickness=0.002,
+                    thickness_units="world",
+                )
+            )
 
 
 def _urdf_model(model: str) -> Any:

@@ -23,7 +23,7 @@ import viser.uplot as uplot
 from app.access import limit_uploads, policy_for, serve_guarded
 from app.scene import SceneView
 from app.state import COLOR_MODES, MODE_LABELS, MODES, StudioError, StudioState
-from app.state.studio import FRAME_RULES, MAX_UPLOAD
+from app.state.studio import EDGE_PICKS, FRAME_RULES, MAX_UPLOAD, PROJECTIONS
 from cadpath.errors import CadpathError
 from cadpath.export import ExportOptions
 from cadpath.export.calibration import parse_joints, parse_taught
@@ -166,6 +166,7 @@ class Studio:
                 self._notify(client, "Refused", str(err), "red")
             except Exception as err:  # keep the studio alive; the document is untouched
                 log.error("studio callback failed: %s", traceback.format_exc())
+                self._set_status(f"Internal error: {type(err).__name__}: {err} (the document is unchanged)")
                 self._notify(client, "Internal error", f"{type(err).__name__}: {err}", "red")
             return None
 
@@ -196,6 +197,8 @@ class Studio:
             self.orientation = gui.add_dropdown(
                 "Orientation", ("slerp", "surface"), initial_value=self.state.orientation
             )
+            self.projection = gui.add_dropdown("Projection", PROJECTIONS, initial_value=self.state.projection)
+            self.edge_pick = gui.add_dropdown("Edge pick", EDGE_PICKS, initial_value=self.state.edge_pick)
             self.tool_x = gui.add_dropdown("Tool x", ("keys", "tangent"), initial_value="keys")
             self.lead = gui.add_number("Lead (deg)", initial_value=0.0, min=-90.0, max=90.0, step=1.0)
             self.tilt = gui.add_number("Tilt (deg)", initial_value=0.0, min=-90.0, max=90.0, step=1.0)
@@ -337,6 +340,8 @@ class Studio:
             g(lambda e: self.state.set_segment_options(tolerance=float(self.tolerance_mm.value) / 1e3))
         )
         self.orientation.on_update(g(lambda e: self.state.set_segment_options(orientation=self.orientation.value)))
+        self.projection.on_update(g(lambda e: self.state.set_segment_options(projection=self.projection.value)))
+        self.edge_pick.on_update(g(lambda e: self.state.set_edge_pick(self.edge_pick.value)))
         self.undo.on_click(g(lambda e: self.state.undo()))
         self.redo.on_click(g(lambda e: self.state.redo()))
         self.cancel.on_click(g(lambda e: self.state.set_mode(self.state.mode)))
@@ -651,7 +656,18 @@ class Studio:
         help_text = f"**{MODE_LABELS[state.mode]}**"
         if state.mode == "frame":
             help_text += "\n\n" + FRAME_RULES
-        if state.mode != "off":
+        if state.mode == "edge":
+            parts = ", ".join(state.project.step_parts()) or "none in this cell"
+            if state.edge_pick == "one edge":
+                help_text += (
+                    f"\n\nClick on a STEP part ({parts}) near one of its edges (the dark lines): the segment "
+                    "follows that exact edge, the tool on the face you clicked."
+                )
+            else:
+                help_text += (
+                    f"\n\nClick on a face of a STEP part ({parts}): a new path {state.edge_pick.split(' of')[0]}."
+                )
+        elif state.mode != "off":
             help_text += f"\n\nClick on a part: {need} more point{'s' if need != 1 else ''}."
             if state.mode != "frame" and state._continues():
                 help_text += " The segment starts at the end of the selected path."
@@ -672,6 +688,8 @@ class Studio:
         lines = [f"**{name}** (frame {path.frame or 'world'})", ""]
         for i, s in enumerate(path.segments):
             extra = " from surface normals" if s.normals is not None else ""
+            if s.kind == "edge":
+                extra = f" {s.edge} of {s.part}{' (reversed)' if s.reverse else ''}, face {s.face if s.face is not None else 'planar'}"
             lines.append(f"{i}. {s.kind}{extra}, k = {s.step * 1e3:.2f} mm, {s.spacing}, {s.orientation}")
         self.segments_md.content = "\n".join(lines) if path.segments else f"**{name}**: no segments yet."
         d = state.derived(name)

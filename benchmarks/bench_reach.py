@@ -21,21 +21,13 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from timing import best_of  # benchmarks/timing.py
 
 from cadpath.project import Project
 from cadpath.reach import CollisionChecker, check_reachability
 from cadpath.robot.robot import Robot
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def best_of(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def dls_loop(robot: Robot, poses: np.ndarray, rng: np.random.Generator, iterations: int = 200) -> tuple[float, int]:

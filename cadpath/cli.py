@@ -231,6 +231,30 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_edges(args: argparse.Namespace) -> int:
+    from cadpath.cad import classify_edge
+
+    project = _open(args.project)
+    parts = [args.part] if args.part else project.step_parts()
+    if not parts:
+        print("this project's cell has no STEP parts")
+        return 0
+    for name in parts:
+        brep = project.brep(name)
+        print(f"{name}: {len(brep.edges)} edges, {len(brep.faces)} faces, {brep.solids} solid(s)")
+        print(f"{'edge':>5}  {'kind':<8} {'length mm':>10} {'radius mm':>10}  {'faces':<10} class")
+        for e in brep.edges:
+            radius = f"{e.radius * 1e3:10.4f}" if e.radius is not None else f"{'':>10}"
+            faces = ",".join(map(str, e.faces))
+            print(
+                f"{e.index:>5}  {e.kind:<8} {e.length * 1e3:10.4f} {radius}  {faces:<10} {classify_edge(brep, e.index)}"
+            )
+        print(f"{'face':>5}  {'kind':<10} {'area mm2':>12}  edges")
+        for f in brep.faces:
+            print(f"{f.index:>5}  {f.kind:<10} {f.area * 1e6:12.3f}  {','.join(map(str, f.edges))}")
+    return 0
+
+
 def build_parser(return_subparsers: bool = False) -> Any:
     """The argument parser with every library subcommand (and its subparsers, to add more)."""
     parser = argparse.ArgumentParser(prog="cadpath", description="Robot paths from CAD: discretize, check, export.")
@@ -245,6 +269,11 @@ def build_parser(return_subparsers: bool = False) -> Any:
     disc.add_argument("-o", "--output", help="write the targets (each path in its frame) to this CSV file")
     disc.add_argument("--path", help="only this path (default: all)")
     disc.set_defaults(func=_cmd_discretize)
+
+    edges = sub.add_parser("edges", help="list the exact edges and faces of the cell's STEP parts")
+    edges.add_argument("project", help="project JSON file")
+    edges.add_argument("--part", help="only this part (default: every STEP part)")
+    edges.set_defaults(func=_cmd_edges)
 
     reach = sub.add_parser("reach", help="check that the project's robot reaches every target")
     reach.add_argument("project", help="project JSON file")

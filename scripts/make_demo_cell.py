@@ -5,10 +5,15 @@ table with a UR5 at the world origin, a steel fixture plate, and a wooden work-p
 rises in a smooth hump, is crowned across its width, slightly irregular (0.1 mm, like planed wood) and has a seam groove along
 its centre line. The demo path follows the seam: a line, a Nagata curve over the hump (three
 points), a line, a circular arc turning off the seam, and a Nagata curve from surface normals.
+
+Beside it lies a STEP part made here with OpenCascade (a 10 mm plate with a filleted corner, a
+through hole and a free-form B-spline side), and a second path follows the exact edges of its top
+face all round: lines, the fillet's arc and the B-spline.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -20,6 +25,13 @@ from cadpath.path.orientation import quaternions_from_matrices, rotations_from_a
 from cadpath.project import Project, parse_project
 
 OUT = Path(__file__).resolve().parents[1] / "assets" / "demo"
+
+# the STEP plate, in millimetres in its own frame: bottom at z = 0
+PLATE_MM = (180.0, 110.0, 10.0)
+PLATE_FILLET_MM = 12.0
+PLATE_HOLE_MM = (130.0, 55.0, 12.5)  # centre x, y and radius
+PLATE_WAVE_MM = [(0.0, 0.0), (45.0, -6.0), (90.0, 3.0), (135.0, -5.0), (180.0, 0.0)]  # the side y = 0
+PLATE_ORIGIN = np.array([0.12, 0.17, 0.0])  # on the table, beside the fixture [m]
 
 # work-piece, in its own frame: x 0..0.32 m along the seam, y -0.10..0.10, bottom at z = 0
 LENGTH, WIDTH, BASE_HEIGHT = 0.32, 0.20, 0.04
@@ -94,6 +106,74 @@ def build_meshes() -> dict[str, trimesh.Trimesh]:
     return {"table": table, "fixture": fixture, "workpiece": piece}
 
 
+def make_plate(path: Path) -> None:
+    """Write the demo's STEP plate (millimetres) with OpenCascade."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
+    from OCP.BRepFilletAPI import BRepFilletAPI_MakeFillet
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder, BRepPrimAPI_MakePrism
+    from OCP.GeomAPI import GeomAPI_PointsToBSpline
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt, gp_Vec
+    from OCP.OCP.collections import Array1_gp_Pnt
+    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    lx, ly, lz = PLATE_MM
+    wave = Array1_gp_Pnt(1, len(PLATE_WAVE_MM))
+    for i, (x, y) in enumerate(PLATE_WAVE_MM, start=1):
+        wave.SetValue(i, gp_Pnt(x, y, 0.0))
+    outline = BRepBuilderAPI_MakeWire()
+    outline.Add(BRepBuilderAPI_MakeEdge(GeomAPI_PointsToBSpline(wave).Curve()).Edge())
+    corners = [(lx, 0.0), (lx, ly), (0.0, ly), (0.0, 0.0)]
+    for a, b in itertools.pairwise(corners):
+        outline.Add(BRepBuilderAPI_MakeEdge(gp_Pnt(*a, 0.0), gp_Pnt(*b, 0.0)).Edge())
+    body = BRepPrimAPI_MakePrism(BRepBuilderAPI_MakeFace(outline.Wire()).Face(), gp_Vec(0.0, 0.0, lz)).Shape()
+    hx, hy, hr = PLATE_HOLE_MM
+    body = BRepAlgoAPI_Cut(
+        body, BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(hx, hy, -1.0), gp_Dir(0, 0, 1)), hr, lz + 2).Shape()
+    ).Shape()
+    fillet = BRepFilletAPI_MakeFillet(body)
+    edges = TopExp_Explorer(body, TopAbs_EDGE)
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    while edges.More():  # round the vertical edge at the corner (lx, ly)
+        edge = TopoDS.Edge(edges.Current())
+        props = GProp_GProps()
+        BRepGProp.LinearProperties_s(edge, props)
+        c = props.CentreOfMass()
+        if abs(c.X() - lx) < 1e-6 and abs(c.Y() - ly) < 1e-6:
+            fillet.Add(PLATE_FILLET_MM, edge)
+        edges.Next()
+    from OCP.Interface import Interface_Static
+
+    writer = STEPControl_Writer()
+    Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")  # the shape is built in millimetres
+    writer.Transfer(fillet.Shape(), STEPControl_AsIs)
+    writer.Write(str(path))
+    # the header's time stamp would change the file at every run: fix it
+    import re
+
+    text = path.read_text()
+    path.write_text(re.sub(r"FILE_NAME\('([^']*)','[^']*'", r"FILE_NAME('\1','2026-01-01T00:00:00'", text, count=1))
+
+
+def top_face_edges(step: Path) -> tuple[int, list[int], list[bool]]:
+    """The plate's top face, the edges of its outer boundary in order and which run reversed."""
+    from cadpath.cad import face_boundary, read_step
+    from cadpath.cad.edges import chain_directions
+
+    part = read_step(step)
+    top = max(
+        (f for f in part.faces if f.kind == "plane"),
+        key=lambda f: float(np.mean(part.mesh.triangles_center[part.face_of_triangle == f.index][:, 2])),
+    )
+    edges = face_boundary(part, top.index)
+    return top.index, edges, chain_directions(part, edges)
+
+
 def pose(translation: np.ndarray | list[float]) -> list[list[float]]:
     t = np.eye(4)
     t[:3, 3] = translation
@@ -107,6 +187,8 @@ def main(out: Path = OUT) -> None:
     meshes["table"].export(mesh_dir / "table.stl")
     meshes["fixture"].export(mesh_dir / "fixture.glb")
     meshes["workpiece"].export(mesh_dir / "workpiece.stl")
+    make_plate(mesh_dir / "plate.step")
+    top, plate_edges, plate_reversed = top_face_edges(mesh_dir / "plate.step")
 
     fixture_centre = PIECE_ORIGIN + np.array([LENGTH / 2, 0.0, -0.015])
     poses = {"table": pose([0.30, 0.0, -0.02]), "fixture": pose(fixture_centre), "workpiece": pose(PIECE_ORIGIN)}
@@ -161,7 +243,7 @@ def main(out: Path = OUT) -> None:
     corner = PIECE_ORIGIN + np.array([0.0, -WIDTH / 2, BASE_HEIGHT])
     doc = {
         "format": "cadpath-project",
-        "version": 1,
+        "version": 3,
         "cell": [
             {
                 "name": "table",
@@ -184,6 +266,13 @@ def main(out: Path = OUT) -> None:
                 "pose": poses["workpiece"],
                 "color": [196, 150, 96],
             },
+            {
+                "name": "plate",
+                "mesh": "meshes/plate.step",
+                "units": "mm",
+                "pose": pose(PLATE_ORIGIN),
+                "color": [120, 160, 190],
+            },
         ],
         "frames": [
             {
@@ -196,13 +285,31 @@ def main(out: Path = OUT) -> None:
             }
         ],
         "robot": {"model": "ur5", "base": np.eye(4).tolist(), "tcp": pose([0.0, 0.0, TCP_LENGTH])},
-        "paths": [{"name": "seam", "frame": "wobj1", "segments": segments}],
+        "paths": [
+            {"name": "seam", "frame": "wobj1", "segments": segments},
+            {
+                "name": "plate_edge",
+                "segments": [
+                    {
+                        "kind": "edge",
+                        "part": "plate",
+                        "edge": e,
+                        "face": top,
+                        "reverse": r,
+                        "step": 0.005,
+                        "tolerance": 1e-4,
+                    }
+                    for e, r in zip(plate_edges, plate_reversed, strict=True)
+                ],
+            },
+        ],
     }
     parse_project(doc, "demo project")  # validate before writing
     (out / "project.json").write_text(json.dumps(doc, indent=2) + "\n")
     project = Project.open(out / "project.json")
     targets = project.targets("seam")
-    print(f"wrote {out}: {len(targets)} targets on the seam")
+    edge = project.targets("plate_edge")
+    print(f"wrote {out}: {len(targets)} targets on the seam, {len(edge)} round the plate's top face")
 
 
 if __name__ == "__main__":

@@ -124,7 +124,7 @@ def test_old_documents_still_load():
     from cadpath.project import Project
 
     project = Project.open(FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json")
-    assert project.doc.version == 2
+    assert project.doc.version == 3
     data = project.doc.model_dump(mode="json")
     data["paths"][0]["segments"][3]["tolerance"] = 2e-5
     from cadpath.project import parse_project

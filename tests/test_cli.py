@@ -39,7 +39,7 @@ DEMO = ROOT / "assets" / "demo" / "project.json"
 
 def test_discretize_demo_writes_csv_in_the_frame(tmp_path, capsys):
     out = tmp_path / "targets.csv"
-    assert main(["discretize", str(DEMO), "-o", str(out)]) == 0
+    assert main(["discretize", str(DEMO), "--path", "seam", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "nagata (normals)" in text and "targets expressed in frame 'wobj1'" in text
     seg, pos, quat = read_targets_csv(out.read_text())
@@ -120,3 +120,15 @@ def test_simulate_prints_metrics_for_every_controller(tmp_path, capsys):
         assert re.search(rf"^{re.escape(ctrl)}\s+\d+", text, re.MULTILINE)
     assert out.read_text().startswith("# cadpath contact run, controller 'fuzzy-pi'")
     assert main(["simulate", str(DEMO), "--stiffness-n-mm", "0"]) == 2
+
+
+def test_edges_lists_the_step_parts_exact_edges(capsys):
+    assert main(["edges", str(DEMO)]) == 0
+    out = capsys.readouterr().out
+    assert "plate: 18 edges, 8 faces, 1 solid(s)" in out
+    rows = [line.split() for line in out.splitlines() if line.strip()[:1].isdigit()]
+    circles = [r for r in rows if len(r) > 1 and r[1] == "circle"]
+    assert {float(r[3]) for r in circles} == {12.0, 12.5}  # the fillet and the hole, in mm
+    assert any(r[1] == "bspline" for r in rows) and any(r[-1] == "seam" for r in rows)
+    assert main(["edges", str(DEMO), "--part", "table"]) == 2
+    assert "'table' is a mesh (table.stl), not a STEP part" in capsys.readouterr().err

@@ -61,7 +61,7 @@ def set_at(data, path, value):
         (
             ("paths", 0, "segments", 0, "kind"),
             "spline",
-            r"paths\[0\]\.segments\[0\]\.kind: Input should be 'linear', 'arc' or 'nagata'",
+            r"paths\[0\]\.segments\[0\]\.kind: Input should be 'linear', 'arc', 'nagata' or 'edge'",
         ),
         (
             ("paths", 0, "segments", 0, "points", 0),
@@ -113,8 +113,8 @@ def test_validation_errors_give_the_field_path(demo_data, path, value, message):
 def test_format_and_version(demo_data):
     with pytest.raises(ProjectError, match="format must be 'cadpath-project', got 'other'"):
         parse_project({**demo_data, "format": "other"})
-    with pytest.raises(ProjectError, match="version 3 is newer than this cadpath reads \\(up to 2\\); upgrade"):
-        parse_project({**demo_data, "version": 3})
+    with pytest.raises(ProjectError, match="version 4 is newer than this cadpath reads \\(up to 3\\); upgrade"):
+        parse_project({**demo_data, "version": 4})
     with pytest.raises(ProjectError, match="version must be a whole number"):
         parse_project({**demo_data, "version": "1"})
     with pytest.raises(ProjectError, match="a project is a JSON object, got list"):

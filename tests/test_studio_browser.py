@@ -325,3 +325,52 @@ def test_optimise_panel_runs_shows_the_map_and_applies(page, studio):
     with studio.state.lock:
         studio.state.undo()
     assert studio.state._path(studio.state.doc, "seam").tool_rotation is None
+
+
+def test_an_edge_click_on_the_step_part_builds_an_exact_path(page, studio):
+    brep, pose = studio.state.project.brep("plate"), studio.state.project.part_pose("plate")
+    hole = next(e for e in brep.edges if e.kind == "circle" and e.closed and e.center[2] > 0.005)  # the top rim
+    page.get_by_role("tab", name="Paths").click()
+    page.get_by_role("button", name="New path").click()
+    wait_for(lambda: studio.state.selected_path not in (None, "seam", "plate_edge"), what="the new path")
+    name = studio.state.selected_path
+    page.get_by_role("tab", name="Build").click()
+    choose(page, "Mode", "Edge (STEP part)")
+    wait_for(lambda: studio.state.mode == "edge", what="edge mode")
+    for c in studio.server.get_clients().values():  # look down at the plate, from beyond it
+        c.camera.position = (0.21, 0.52, 0.30)
+        c.camera.look_at = (0.21, 0.225, 0.0)
+    time.sleep(2.0)
+    # click on the top face 2 mm outside the hole's rim
+    local = hole.center + np.array([hole.radius + 0.002, 0.0, 0.0])
+    x, y = project_to_pixel(page, studio, "/test/edge_click", pose[:3, :3] @ local + pose[:3, 3])
+    page.mouse.click(x, y)
+    try:
+        d = wait_for(lambda: studio.state.derived(name), what="the edge path")
+    except AssertionError as err:
+        raise AssertionError(f"{err}; the status says {studio.status_text!r}") from None
+    segment = studio.state._path(studio.state.doc, name).segments[0]
+    assert (segment.kind, segment.part, segment.edge) == ("edge", "plate", hole.index)
+    world_centre = pose[:3, :3] @ hole.center + pose[:3, 3]
+    radial = np.linalg.norm(d.targets.positions[:, :2] - world_centre[:2], axis=1)
+    assert np.max(np.abs(radial - hole.radius)) <= 1e-9
+    wait_for(lambda: f"edge {hole.index} (circle" in studio.status_text, what="the status")
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/picked_edges']", timeout=10000)
+    for c in studio.server.get_clients().values():  # closer, for the picture
+        c.camera.position = (0.30, 0.36, 0.14)
+        c.camera.look_at = (0.25, 0.23, 0.0)
+    page.mouse.move(700, 880)  # off the plate: no hover outline in the picture
+    time.sleep(3.0)
+    screenshot(page, "08_edge_path.png")
+    for c in studio.server.get_clients().values():
+        c.camera.position = (0.21, 0.52, 0.30)
+        c.camera.look_at = (0.21, 0.225, 0.0)
+    time.sleep(1.0)
+    # a click on the mesh part is refused with the reason, and the document is unchanged
+    before = studio.state.project_json()
+    wood = studio.state.project.cell().pick([0.40, 0.0, 0.5], [0, 0, -1]).point
+    x, y = project_to_pixel(page, studio, "/test/wood_click", wood)
+    page.mouse.click(x, y)
+    wait_for(lambda: "is a mesh: edges are picked on STEP parts (plate)" in studio.status_text, what="the refusal")
+    assert studio.state.project_json() == before
+    choose(page, "Mode", "Off (view)")

@@ -129,9 +129,9 @@ def test_rename_delete_and_conflicts(state):
     with pytest.raises(StudioError, match="exists already"):
         state.rename_path("second", "seam")
     state.rename_path("second", "third")
-    assert state.path_names() == ["seam", "third"]
+    assert state.path_names() == ["seam", "plate_edge", "third"]
     state.delete_path("third")
-    assert state.path_names() == ["seam"]
+    assert state.path_names() == ["seam", "plate_edge"]
 
 
 def test_reachability_and_colours(state):
@@ -300,3 +300,80 @@ def test_process_angles_and_tolerance_apply_to_the_selected_path(state):
     assert state.derived("seam").targets.chord_error.max() <= 0.00002 * (1 + 1e-9)
     with pytest.raises(StudioError, match="lead_deg must be within"):
         state.set_segment_options(process={"lead_deg": 120.0})
+
+
+def _on_plate(state, local):
+    pose = state.project.part_pose("plate")
+    return Pick(pose[:3, :3] @ np.asarray(local) + pose[:3, 3], np.array([0.0, 0.0, 1.0]), "plate")
+
+
+def _top_face(brep):
+    return max(
+        (f for f in brep.faces if f.kind == "plane"),
+        key=lambda f: brep.mesh.triangles_center[brep.face_of_triangle == f.index][:, 2].mean(),
+    )
+
+
+def test_edge_mode_follows_the_nearest_edge_and_continues_the_path(state):
+    from cadpath.cad import face_boundary
+
+    brep = state.project.brep("plate")
+    loop = face_boundary(brep, _top_face(brep).index)
+    first, second = brep.edges[loop[0]], brep.edges[loop[1]]
+    middle = [e.points([(e.first + e.last) / 2])[0] for e in (first, second)]
+    state.new_path("edges")
+    state.set_mode("edge")
+    state.pick(_on_plate(state, middle[0]))
+    state.pick(_on_plate(state, middle[1]))
+    segs = state._path(state.doc, "edges").segments
+    assert [s.edge for s in segs] == [first.index, second.index]
+    d = state.derived("edges")
+    pose = state.project.part_pose("plate")
+    start = first.end if segs[0].reverse else first.start
+    np.testing.assert_allclose(d.targets.positions[0], pose[:3, :3] @ start + pose[:3, 3], atol=1e-12)
+    shared = [
+        p
+        for p in (second.start, second.end)
+        if min(np.linalg.norm(p - first.start), np.linalg.norm(p - first.end)) < 1e-9
+    ]
+    assert shared  # the second edge runs on from the first one's end
+    with pytest.raises(StudioError, match="no edge of 'plate' within 10 mm of the click"):
+        centre = brep.mesh.bounds.mean(axis=0)
+        state.pick(_on_plate(state, [centre[0], centre[1], 0.01]))
+    with pytest.raises(StudioError, match=r"'workpiece' is a mesh: edges are picked on STEP parts \(plate\)"):
+        state.pick(Pick(np.array([0.4, 0.0, 0.06]), np.array([0.0, 0.0, 1.0]), "workpiece"))
+
+
+def test_face_proposals_round_the_boundary_and_along_concave_edges(state):
+    brep = state.project.brep("plate")
+    top = max(
+        (f for f in brep.faces if f.kind == "plane"),
+        key=lambda f: brep.mesh.triangles_center[brep.face_of_triangle == f.index][:, 2].mean(),
+    )
+    inside = brep.mesh.triangles_center[brep.face_of_triangle == top.index][0]
+    state.set_mode("edge")
+    state.set_edge_pick("face boundary")
+    message = state.pick(_on_plate(state, inside))
+    name = state.selected_path
+    assert f"round the boundary of face {top.index} of 'plate'" in message and name.startswith(f"face{top.index}_")
+    d = state.derived(name)
+    assert np.linalg.norm(d.targets.positions[0] - d.targets.positions[-1]) <= 1e-9  # closed round the face
+    assert len(state._path(state.doc, name).segments) == 5
+    state.set_edge_pick("concave edges of the face")
+    before = state.project_json()
+    with pytest.raises(StudioError, match=f"face {top.index} of 'plate' \\(plane\\) has no concave edges"):
+        state.pick(_on_plate(state, inside))
+    assert state.project_json() == before
+    with pytest.raises(StudioError, match="edge pick must be one of one edge, face boundary"):
+        state.set_edge_pick("all")
+
+
+def test_projection_is_set_per_segment_from_the_build_options(state):
+    state.select("seam")
+    state.set_segment_options(projection="axis")
+    assert {s.projection for s in state._path(state.doc, "seam").segments} == {"axis"}
+    d = state.derived("seam")
+    cell = state.project.cell()
+    assert np.max(np.linalg.norm(cell.closest(d.targets.positions)[0] - d.targets.positions, axis=1)) <= 1e-6
+    with pytest.raises(StudioError, match="projection must be one of none, axis, closest"):
+        state.set_segment_options(projection="down")

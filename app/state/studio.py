@@ -28,7 +28,7 @@ from cadpath.path.targets import Targets
 from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
 from cadpath.project.schema import CellPartDoc, FrameDoc, PathDoc, SegmentDoc
 
-MODES = ("off", "frame", "linear", "circular", "nagata3", "nagata_normals")
+MODES = ("off", "frame", "linear", "circular", "nagata3", "nagata_normals", "edge")
 MODE_LABELS = {
     "off": "Off (view)",
     "frame": "Frame",
@@ -36,9 +36,16 @@ MODE_LABELS = {
     "circular": "Circular",
     "nagata3": "Nagata (3 points)",
     "nagata_normals": "Nagata (surface normals)",
+    "edge": "Edge (STEP part)",
 }
 #: Picks each mode needs for a new path; one fewer when continuing from the path's end.
-PICKS = {"frame": 3, "linear": 2, "circular": 3, "nagata3": 3, "nagata_normals": 2}
+PICKS = {"frame": 3, "linear": 2, "circular": 3, "nagata3": 3, "nagata_normals": 2, "edge": 1}
+#: An edge is picked when the click is this close to it [m].
+EDGE_PICK = 0.01
+#: What a click in the Edge mode makes: the edge nearest the click, a closed path round the
+#: clicked face (trim, deburr), or the clicked face's concave edges (weld seams, tool on the bisector).
+EDGE_PICKS = ("one edge", "face boundary", "concave edges of the face")
+PROJECTIONS = ("none", "axis", "closest")
 
 FRAME_RULES = (
     "Pick three points: **1** the origin, **2** a point on the +x axis (not at the origin), "
@@ -91,6 +98,10 @@ class StudioState:
     orientation: str = "slerp"
     tolerance: float | None = None
     """Chord tolerance [m] for new segments; None: the step alone."""
+    projection: str = "none"
+    """Projection of new segments' targets onto the cell: "none", "axis" or "closest"."""
+    edge_pick: str = "one edge"
+    """What a click in the Edge mode makes: one of :data:`EDGE_PICKS`."""
     pending: list[Pick] = field(default_factory=list)
     history: list[str] = field(default_factory=list)
     future: list[str] = field(default_factory=list)
@@ -201,12 +212,8 @@ class StudioState:
                     "(File tab), so that it is not overwritten"
                 )
             checked = parse_project(new_doc.model_dump(mode="json"), "the edited project")
-            candidate = Project(
-                checked,
-                self.project.folder,
-                self.project.path,
-                self.project._cell if checked.cell == self.doc.cell else None,
-            )
+            # the loaded cell and the paths whose documents did not change are reused
+            candidate = self.project.derive(checked)
             for p in checked.paths:
                 if p.segments:
                     candidate.targets(p.name)
@@ -327,6 +334,7 @@ class StudioState:
         orientation: str | None = None,
         tolerance: float | None = None,
         process: dict[str, Any] | None = None,
+        projection: str | None = None,
     ) -> None:
         """Set step k [m], spacing, orientation mode, chord tolerance [m] (0: none) or process
         angles (``{"tool_x": ..., "lead_deg": ..., "tilt_deg": ..., "spin_deg": ...}``) for new
@@ -346,6 +354,8 @@ class StudioState:
             raise StudioError(f"spacing must be 'paper' or 'uniform', got {spacing!r}")
         if orientation is not None and orientation not in ("slerp", "surface"):
             raise StudioError(f"orientation must be 'slerp' or 'surface', got {orientation!r}")
+        if projection is not None and projection not in PROJECTIONS:
+            raise StudioError(f"projection must be one of {', '.join(PROJECTIONS)}, got {projection!r}")
         if self.selected_path is not None:
             doc = self._edit()
             for seg in self._path(doc, self.selected_path).segments:
@@ -355,6 +365,8 @@ class StudioState:
                     seg.spacing = spacing  # type: ignore[assignment]
                 if orientation is not None:
                     seg.orientation = orientation  # type: ignore[assignment]
+                if projection is not None:
+                    seg.projection = projection  # type: ignore[assignment]
                 if tolerance is not None:
                     seg.tolerance = float(tolerance) if tolerance > 0 else None
                 for key, value in (process or {}).items():
@@ -363,6 +375,7 @@ class StudioState:
         self.step = float(step) if step is not None else self.step
         self.spacing = spacing or self.spacing
         self.orientation = orientation or self.orientation
+        self.projection = projection or self.projection
         if tolerance is not None:
             self.tolerance = float(tolerance) if tolerance > 0 else None
         self.process.update(process or {})
@@ -378,9 +391,9 @@ class StudioState:
             raise StudioError(f"path {name!r} has no key point {index} in segment {segment}")
         segs[segment].points[index] = p.tolist()
         last = len(segs[segment].points) - 1
-        if index == last and segment + 1 < len(segs):
+        if index == last and segment + 1 < len(segs) and segs[segment + 1].points:  # not an edge's end
             segs[segment + 1].points[0] = p.tolist()
-        if index == 0 and segment > 0:
+        if index == 0 and segment > 0 and segs[segment - 1].points:
             segs[segment - 1].points[-1] = p.tolist()
         normals = segs[segment].normals
         if normals is not None and index in (0, last):
@@ -388,6 +401,13 @@ class StudioState:
         self.commit(doc)
 
     # -- picking -----------------------------------------------------------------------------
+
+    def set_edge_pick(self, what: str) -> None:
+        """What a click in the Edge mode makes (one of :data:`EDGE_PICKS`)."""
+        if what not in EDGE_PICKS:
+            raise StudioError(f"edge pick must be one of {', '.join(EDGE_PICKS)}, got {what!r}")
+        self.edge_pick = what
+        self._notify()
 
     def set_mode(self, mode: str) -> None:
         if mode not in MODES:
@@ -401,7 +421,7 @@ class StudioState:
         if self.mode == "off":
             return 0
         need = PICKS[self.mode]
-        if self.mode != "frame" and self._continues():
+        if self.mode not in ("frame", "edge") and self._continues():
             need -= 1
         return need - len(self.pending)
 
@@ -423,6 +443,8 @@ class StudioState:
         with self.lock:
             if self.mode == "off":
                 return f"picked {pick.part} at {np.round(pick.point * 1e3, 2).tolist()} mm (choose a mode to build)"
+            if self.mode == "edge":
+                return self._make_edge_segment(pick)
             self.pending.append(pick)
             if self.picks_needed() > 0:
                 return f"{MODE_LABELS[self.mode]}: point {len(self.pending)} on {pick.part}; {self.picks_needed()} more"
@@ -454,7 +476,7 @@ class StudioState:
         points = [p.point for p in picks]
         normals = [p.normal for p in picks]
         if path.segments:
-            start = np.asarray(path.segments[-1].points[-1])
+            start = self._path_end(path.name)
             points.insert(0, start)
             normals.insert(0, self.project.cell().surface_normals(start[None])[0])
         kind = {"linear": "linear", "circular": "arc", "nagata3": "nagata", "nagata_normals": "nagata"}[self.mode]
@@ -470,6 +492,7 @@ class StudioState:
             orientations=[q.tolist() for q in quats],
             orientation=self.orientation,  # type: ignore[arg-type]
             tolerance=self.tolerance,
+            projection=self.projection,  # type: ignore[arg-type]
             **self.process,
         )
         path.segments.append(seg)
@@ -478,6 +501,127 @@ class StudioState:
         except CadpathError as err:
             raise StudioError(f"{MODE_LABELS[self.mode]} segment refused: {err}") from err
         return f"{MODE_LABELS[self.mode]} segment added to {path.name!r}"
+
+    def _path_end(self, name: str) -> np.ndarray:
+        """Where a path ends now (its last target), world frame [m]."""
+        last = self._path(self.doc, name).segments[-1]
+        if last.kind != "edge":
+            return np.asarray(last.points[-1], dtype=np.float64)
+        d = self.derived(name)
+        assert d is not None  # the path has segments
+        return np.asarray(d.targets.positions[-1])
+
+    def _make_edge_segment(self, pick: Pick) -> str:
+        """Follow the exact B-rep edge nearest the click; it continues the selected path."""
+        from cadpath.cad.edges import JOIN
+
+        steps = self.project.step_parts()
+        if pick.part not in steps:
+            raise StudioError(
+                f"{pick.part!r} is a mesh: edges are picked on STEP parts ({', '.join(steps) or 'none in this cell'})"
+            )
+        brep = self.project.brep(pick.part)
+        pose = self.project.part_pose(pick.part)
+        local = (np.asarray(pick.point) - pose[:3, 3]) @ pose[:3, :3]
+        import trimesh
+
+        _, _, tri = trimesh.proximity.closest_point(brep.mesh, local[None])
+        clicked_face = int(brep.face_of_triangle[int(tri[0])])
+        if self.edge_pick != "one edge":
+            return self._make_face_paths(pick.part, brep, clicked_face)
+        found = brep.nearest_edge(local, within=EDGE_PICK)
+        if found is None:
+            raise StudioError(
+                f"no edge of {pick.part!r} within {EDGE_PICK * 1e3:.0f} mm of the click; click nearer an edge"
+            )
+        index, _ = found
+        edge = brep.edges[index]
+        face = clicked_face if clicked_face in edge.faces else None
+        if self.selected_path is None:
+            self.new_path()
+        name = self.selected_path
+        assert name is not None
+        reverse = False
+        if self._path(self.doc, name).segments:
+            end = self._path_end(name)
+            ends = [np.asarray(pose[:3, :3] @ p + pose[:3, 3]) for p in (edge.start, edge.end)]
+            gaps = [float(np.linalg.norm(end - p)) for p in ends]
+            if min(gaps) > 1e3 * JOIN:
+                raise StudioError(
+                    f"edge {index} of {pick.part!r} does not start where {name!r} ends ({min(gaps) * 1e3:.1f} mm away); "
+                    "pick an edge that touches the path's end, or start a new path"
+                )
+            reverse = gaps[1] < gaps[0]
+        doc = self._edit()
+        self._path(doc, name).segments.append(self._edge_doc(pick.part, index, face, reverse))
+        try:
+            self.commit(doc)
+        except CadpathError as err:
+            raise StudioError(f"edge segment refused: {err}") from err
+        face_text = f"face {face}" if face is not None else "its planar face"
+        return f"edge {index} ({edge.kind}, {edge.length * 1e3:.1f} mm) of {pick.part!r} added to {name!r}, tool on {face_text}"
+
+    def _edge_doc(self, part: str, edge: int, face: int | str | None, reverse: bool) -> SegmentDoc:
+        return SegmentDoc(
+            kind="edge",
+            part=part,
+            edge=edge,
+            face=face,  # type: ignore[arg-type]
+            reverse=reverse,
+            step=self.step,
+            spacing=self.spacing,  # type: ignore[arg-type]
+            tolerance=self.tolerance,
+            **self.process,
+        )
+
+    def _make_face_paths(self, part: str, brep: Any, face: int) -> str:
+        """New paths from the clicked face: round its boundary, or along its concave edges (one
+        path per run of edges that meet)."""
+        from cadpath.cad import CadError, concave_edges, face_boundary
+        from cadpath.cad.edges import chain_directions
+
+        runs: list[list[int]] = []
+        choice: int | str
+        if self.edge_pick == "face boundary":
+            runs, choice = [face_boundary(brep, face)], face
+        else:
+            edges = concave_edges(brep, face)
+            if not edges:
+                raise StudioError(f"face {face} of {part!r} ({brep.faces[face].kind}) has no concave edges")
+            choice = "bisector"
+            for e in edges:  # group the edges that follow one another
+                if runs:
+                    try:
+                        chain_directions(brep, [*runs[-1], e])
+                    except CadError:
+                        pass
+                    else:
+                        runs[-1].append(e)
+                        continue
+                runs.append([e])
+        doc = self._edit()
+        made = []
+        for run in runs:
+            name = self._free_name(doc, f"face{face}_")
+            segments = [
+                self._edge_doc(part, e, choice, r) for e, r in zip(run, chain_directions(brep, run), strict=True)
+            ]
+            doc.paths.append(PathDoc(name=name, segments=segments))
+            made.append(f"{name!r} ({len(run)} edge{'s' if len(run) != 1 else ''})")
+        try:
+            self.commit(doc, select=doc.paths[-1].name)
+        except CadpathError as err:
+            raise StudioError(f"paths from face {face} refused: {err}") from err
+        what = "round the boundary of" if self.edge_pick == "face boundary" else "along the concave edges of"
+        return f"{', '.join(made)} {what} face {face} of {part!r}"
+
+    @staticmethod
+    def _free_name(doc: ProjectDoc, prefix: str) -> str:
+        names = {p.name for p in doc.paths}
+        i = 1
+        while f"{prefix}{i}" in names:
+            i += 1
+        return f"{prefix}{i}"
 
     # -- derived results ---------------------------------------------------------------------
 

@@ -15,7 +15,7 @@ UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254}
 
 #: File endings trimesh loads directly.
 MESH_FORMATS = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
-#: File endings loaded through cascadio (OpenCASCADE), when it is installed.
+#: File endings read as exact B-rep parts through OpenCascade (see :mod:`cadpath.cad`).
 STEP_FORMATS = (".step", ".stp")
 
 
@@ -31,19 +31,13 @@ def unit_scale(units: str) -> float:
 
 
 def _load_step(path: Path) -> trimesh.Trimesh:
-    try:
-        import cascadio  # type: ignore[import-not-found]
-    except ImportError as err:
-        raise CellError(
-            f"{path.name}: STEP files need the optional package cascadio (pip install cascadio); "
-            "or export the part as STL, OBJ or GLB"
-        ) from err
-    import tempfile
+    """A STEP part's mesh, tessellated by OpenCascade, in metres (the file's own unit is read)."""
+    from cadpath.cad import CadError, read_step
 
-    with tempfile.TemporaryDirectory() as tmp:
-        glb = Path(tmp) / "part.glb"
-        cascadio.step_to_glb(str(path), str(glb))
-        return _load_trimesh(glb, shown_as=path)
+    try:
+        return read_step(path).mesh.copy()
+    except CadError as err:
+        raise CellError(str(err)) from err
 
 
 #: The most triangles a cell may hold (each part, and all together), checked before a file is expanded.
@@ -136,8 +130,9 @@ def load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
     """Load one mesh file as a triangle mesh in metres.
 
     Args:
-        path: an STL, OBJ, PLY, GLB/GLTF or OFF file (STEP with cascadio installed).
-        units: the file's length unit: "m", "mm", "cm" or "in".
+        path: an STL, OBJ, PLY, GLB/GLTF, OFF or STEP file.
+        units: the file's length unit: "m", "mm", "cm" or "in" (a STEP file names its own unit,
+            so its mesh is in metres whatever ``units`` says).
 
     Returns:
         The mesh, vertices in metres in the file's own frame.
@@ -151,7 +146,7 @@ def load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
         raise CellError(f"{p}: no such mesh file")
     suffix = p.suffix.lower()
     if suffix in STEP_FORMATS:
-        mesh = _load_step(p)
+        mesh, scale = _load_step(p), 1.0
     elif suffix in MESH_FORMATS:
         mesh = _load_trimesh(p)
     else:

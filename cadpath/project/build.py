@@ -19,8 +19,21 @@ from cadpath.project.document import ProjectError, read_project, resolve_mesh, s
 from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc
 
 
+def _common(seg: SegmentDoc) -> dict[str, Any]:
+    """The settings every segment kind shares, in library units."""
+    return {
+        "angle_tolerance": None if seg.angle_tolerance_deg is None else float(np.radians(seg.angle_tolerance_deg)),
+        "tool_x": seg.tool_x,
+        "lead": float(np.radians(seg.lead_deg)),
+        "tilt": float(np.radians(seg.tilt_deg)),
+        "spin": float(np.radians(seg.spin_deg)),
+    }
+
+
 def segment_from_doc(seg: SegmentDoc) -> Segment:
     """The library segment of a segment document (orientations default to the tool pointing down)."""
+    if seg.kind == "edge":
+        raise ProjectError("an edge segment needs its part: build it through Project.build_path")
     cls = SEGMENT_KINDS[seg.kind]
     kwargs: dict[str, Any] = {
         "points": seg.points,
@@ -28,11 +41,7 @@ def segment_from_doc(seg: SegmentDoc) -> Segment:
         "step": seg.step,
         "spacing": seg.spacing,
         "tolerance": seg.tolerance,
-        "angle_tolerance": None if seg.angle_tolerance_deg is None else float(np.radians(seg.angle_tolerance_deg)),
-        "tool_x": seg.tool_x,
-        "lead": float(np.radians(seg.lead_deg)),
-        "tilt": float(np.radians(seg.tilt_deg)),
-        "spin": float(np.radians(seg.spin_deg)),
+        **_common(seg),
     }
     if seg.normals is not None:
         kwargs["normals"] = seg.normals
@@ -49,13 +58,23 @@ class Project:
     _cell: Cell | None = field(default=None, repr=False)
     _targets: dict[str, Targets] = field(default_factory=dict, repr=False)
     """World targets keyed on the path document's JSON (valid while the cell is the same)."""
+    _breps: dict[str, Any] = field(default_factory=dict, repr=False)
+    """B-rep parts of the cell's STEP files, by part name."""
+    _paths: dict[str, tuple[Path, list[int]]] = field(default_factory=dict, repr=False)
+    """Library paths (and each segment's document segment) keyed on the path document's JSON."""
 
     def derive(self, doc: ProjectDoc) -> Project:
         """A project for an edited document in the same folder, reusing the loaded cell and the
         targets of unchanged paths when the cell is unchanged."""
         same_cell = doc.cell == self.doc.cell
         return Project(
-            doc, self.folder, self.path, self._cell if same_cell else None, dict(self._targets) if same_cell else {}
+            doc,
+            self.folder,
+            self.path,
+            self._cell if same_cell else None,
+            dict(self._targets) if same_cell else {},
+            dict(self._breps) if same_cell else {},
+            dict(self._paths) if same_cell else {},
         )
 
     @classmethod
@@ -93,6 +112,42 @@ class Project:
             self._cell = Cell(parts)
         return self._cell
 
+    def brep(self, name: str) -> Any:
+        """The exact B-rep (:class:`cadpath.cad.BRepPart`) of a cell part read from a STEP file."""
+        if name in self._breps:
+            return self._breps[name]
+        from cadpath.cad import CadError, read_step
+        from cadpath.cell.meshes import STEP_FORMATS
+
+        parts = {c.name: c for c in self.doc.cell}
+        if name not in parts:
+            raise ProjectError(f"no cell part named {name!r}; parts: {', '.join(parts) or 'none'}")
+        file = resolve_mesh(self.folder, parts[name].mesh)
+        if file.suffix.lower() not in STEP_FORMATS:
+            steps = [n for n, c in parts.items() if FilePath(c.mesh).suffix.lower() in STEP_FORMATS]
+            raise ProjectError(
+                f"cell part {name!r} is a mesh ({file.name}), not a STEP part; its edges are not exact. "
+                f"STEP parts: {', '.join(steps) or 'none'}"
+            )
+        try:
+            self._breps[name] = read_step(file, name=name)
+        except CadError as err:
+            raise ProjectError(f"cell part {name!r}: {err}") from err
+        return self._breps[name]
+
+    def step_parts(self) -> list[str]:
+        """Names of the cell parts read from STEP files (those with exact edges)."""
+        from cadpath.cell.meshes import STEP_FORMATS
+
+        return [c.name for c in self.doc.cell if FilePath(c.mesh).suffix.lower() in STEP_FORMATS]
+
+    def part_pose(self, name: str) -> FloatArray:
+        """``T_world_part`` of a named cell part."""
+        for c in self.doc.cell:
+            if c.name == name:
+                return np.asarray(c.pose, dtype=np.float64)
+        raise ProjectError(f"no cell part named {name!r}")
+
     def robot(self) -> Any:
         """The placed robot (:class:`cadpath.robot.Robot`)."""
         from cadpath.robot import load_robot
@@ -119,12 +174,57 @@ class Project:
         raise ProjectError(f"no path named {name!r}; paths: {', '.join(p.name for p in self.doc.paths) or 'none'}")
 
     def build_path(self, name: str) -> Path:
-        """The library :class:`~cadpath.path.targets.Path` of a named path."""
+        """The library :class:`~cadpath.path.targets.Path` of a named path (an edge segment of the
+        document becomes the several library segments that follow its edge)."""
+        return self._build(name)[0]
+
+    def segment_owner(self, name: str) -> list[int]:
+        """For each library segment of :meth:`build_path`, the index of its document segment."""
+        return self._build(name)[1]
+
+    def _build(self, name: str) -> tuple[Path, list[int]]:
         doc = self.path_doc(name)
+        key = doc.model_dump_json(include={"name", "segments"})
+        if key not in self._paths:
+            if len(self._paths) > 64:
+                self._paths.clear()
+            self._paths[key] = self._build_doc(doc)
+        return self._paths[key]
+
+    def _build_doc(self, doc: PathDoc) -> tuple[Path, list[int]]:
+        name = doc.name
+        segments: list[Segment] = []
+        owner: list[int] = []
+        for i, s in enumerate(doc.segments):
+            try:
+                made = self._edge_segments(s) if s.kind == "edge" else [segment_from_doc(s)]
+            except CadpathError as err:
+                raise ProjectError(f"path {name!r}: segment {i}: {err}") from err
+            segments.extend(made)
+            owner.extend([i] * len(made))
         try:
-            return Path([segment_from_doc(s) for s in doc.segments], name=doc.name)
+            return Path(segments, name=doc.name), owner
         except CadpathError as err:
             raise ProjectError(f"path {name!r}: {err}") from err
+
+    def _edge_segments(self, s: SegmentDoc) -> list[Segment]:
+        from dataclasses import replace
+
+        from cadpath.cad import edge_segments
+
+        assert s.part is not None and s.edge is not None  # the schema requires both
+        made = edge_segments(
+            self.brep(s.part),
+            s.edge,
+            step=s.step,
+            tolerance=s.tolerance,
+            face=s.face,
+            reverse=s.reverse,
+            spacing=s.spacing,
+            u_range=None if s.u_range is None else (s.u_range[0], s.u_range[1]),
+            pose=self.part_pose(s.part),
+        )
+        return [replace(seg, **_common(s)) for seg in made]
 
     def targets(self, name: str) -> Targets:
         """World targets of a named path, with ``"orientation": "surface"`` segments applied."""
@@ -132,12 +232,16 @@ class Project:
         key = doc.model_dump_json()
         if key in self._targets:
             return self._targets[key]
-        path = self.build_path(name)
+        path, owner = self._build(name)
         try:
             targets = path.discretize(process=False)
-            surface = [i for i, s in enumerate(doc.segments) if s.orientation == "surface"]
+            surface = [k for k, i in enumerate(owner) if doc.segments[i].orientation == "surface"]
             if surface:
                 targets = surface_oriented(targets, surface, self.cell())
+            for mode in ("axis", "closest"):
+                chosen = [k for k, i in enumerate(owner) if doc.segments[i].projection == mode]
+                if chosen:
+                    targets = projected(targets, chosen, self.cell(), mode, owner)
             targets = with_process_angles(targets, path)
             if doc.tool_rotation:
                 from cadpath.optimize.rotation import rotate_about_tool_z
@@ -173,6 +277,59 @@ def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targe
         return targets
     _, normals, _ = cell.closest(targets.positions[idx])
     poses = targets.poses.copy()
+    poses[idx, :3, :3] = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
+    poses.flags.writeable = False
+    return Targets(poses, targets.s, targets.segment, targets.chord)
+
+
+#: Farthest a target is moved onto the surface by a projection [m].
+MAX_PROJECTION = 0.05
+
+
+def projected(targets: Targets, segments: list[int], cell: Cell, mode: str, owner: list[int] | None = None) -> Targets:
+    """Targets of the given segments moved onto the cell's surface, the tool axis along the
+    inward surface normal there and tool x kept as near as it was.
+
+    ``mode`` "axis": along the tool axis (the nearer hit ahead of or behind the target);
+    "closest": to the closest surface point. Like a curve-follow projection "along the normal
+    with the normals recalculated".
+
+    Raises:
+        CadpathError: a target whose tool axis misses the cell within :data:`MAX_PROJECTION`
+            (its index and segment named).
+    """
+    idx = np.flatnonzero(np.isin(targets.segment, segments))
+    if idx.size == 0:
+        return targets
+    pts = targets.positions[idx]
+    if mode == "closest":
+        hits = cell.closest(pts)[0]
+    else:
+        axis = targets.poses[idx, :3, 2]
+        hits = np.full_like(pts, np.nan)
+        best = np.full(len(pts), np.inf)
+        for sign in (1.0, -1.0):
+            for mesh in cell.world_meshes().values():
+                loc, ray, _ = mesh.ray.intersects_location(pts, sign * axis, multiple_hits=True)
+                if len(ray) == 0:
+                    continue
+                dist = np.linalg.norm(loc - pts[ray], axis=1)
+                order = np.lexsort((dist, ray))
+                for r, d, p in zip(ray[order], dist[order], loc[order], strict=True):
+                    if d < best[r]:
+                        best[r], hits[r] = d, p
+        far = np.flatnonzero(~(best <= MAX_PROJECTION))
+        if far.size:
+            k = int(idx[far[0]])
+            seg = int(targets.segment[k]) if owner is None else owner[int(targets.segment[k])]
+            raise CadpathError(
+                f"target {k} (segment {seg}): the tool axis meets no part of the cell within "
+                f"{MAX_PROJECTION * 1e3:.0f} mm ({far.size} such target{'s' if far.size != 1 else ''}); "
+                "use projection 'closest' or 'none'"
+            )
+    _, normals, _ = cell.closest(hits)
+    poses = targets.poses.copy()
+    poses[idx, :3, 3] = hits
     poses[idx, :3, :3] = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
     poses.flags.writeable = False
     return Targets(poses, targets.s, targets.segment, targets.chord)

@@ -49,7 +49,8 @@ def migrate(data: dict[str, Any], source: str) -> dict[str, Any]:
     Version 0 (the drafts before the first release) named a segment's kind ``type``, called arcs
     ``circular`` and gave the step in millimetres as ``step_mm``. Version 2 added the optional
     segment fields ``tolerance`` [m], ``angle_tolerance_deg``, ``tool_x``, ``lead_deg``, ``tilt_deg``
-    and ``spin_deg``.
+    and ``spin_deg``. Version 3 added edge segments (``part``, ``edge``, ``face``, ``reverse``,
+    ``u_range``) and ``projection``.
     """
     version = data.get("version")
     if version == 0:
@@ -75,6 +76,9 @@ def migrate(data: dict[str, Any], source: str) -> dict[str, Any]:
     if data.get("version") == 1:
         # version 2 added optional per-segment fields: a version-1 document is valid as it is
         data = dict(data, version=2)
+    if data.get("version") == 2:
+        # version 3 added edge segments and projection, both optional
+        data = dict(data, version=3)
     return data
 
 

@@ -1,4 +1,7 @@
-"""The project document's schema (pydantic), version 2 (version 2 added the segments' tolerances and process angles).
+"""The project document's schema (pydantic), version 3.
+
+Version 2 added the segments' tolerances and process angles; version 3 the segments that follow
+a B-rep edge of a STEP part (kind "edge") and the projection of targets onto the cell.
 
 Points are in the world frame [m]; poses are 4x4 row lists; quaternions are ``wxyz``. Every model
 forbids unknown fields, so a typo is an error with the field's path rather than silently ignored.
@@ -12,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 FORMAT: Final = "cadpath-project"
-VERSION: Final = 2
+VERSION: Final = 3
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Quat = Annotated[list[float], Field(min_length=4, max_length=4)]
@@ -90,8 +93,10 @@ class RobotDoc(_Model):
 class SegmentDoc(_Model):
     """One path segment; see :mod:`cadpath.path.segments`."""
 
-    kind: Literal["linear", "arc", "nagata"]
-    points: Annotated[list[Vec3], Field(min_length=2, max_length=3)]
+    kind: Literal["linear", "arc", "nagata", "edge"]
+    points: Annotated[list[Vec3], Field(max_length=3)] = Field(
+        default_factory=list, description="key points [m]; none for an edge segment"
+    )
     normals: Annotated[list[Vec3], Field(min_length=2, max_length=2)] | None = None
     step: float = Field(default=0.005, gt=0.0, le=10.0, description="k [m]")
     spacing: Literal["paper", "uniform"] = "paper"
@@ -105,12 +110,35 @@ class SegmentDoc(_Model):
     lead_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="lean within the plane of travel [deg]")
     tilt_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="sideways lean [deg]")
     spin_deg: float = Field(default=0.0, ge=-180.0, le=180.0, description="turn about the tool axis [deg]")
+    projection: Literal["none", "axis", "closest"] = Field(
+        default="none",
+        description="targets moved onto the cell's surface: along the tool axis, or to the closest point; "
+        "the tool axis then follows the surface normal there",
+    )
+    part: Name | None = Field(default=None, description="edge segments: the STEP part of the cell")
+    edge: int | None = Field(default=None, ge=0, description="edge segments: the B-rep edge's index")
+    face: int | Literal["bisector"] | None = Field(
+        default=None, description="edge segments: the face giving the tool axis, 'bisector', or the planar one"
+    )
+    reverse: bool = Field(default=False, description="edge segments: run from the edge's end to its start")
+    u_range: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        default=None, description="edge segments: a part of the edge, as two curve parameters"
+    )
 
     _finite = field_validator("points", "normals", "orientations")(lambda v: v if v is None else _check_finite(v))
 
     @model_validator(mode="after")
     def _consistent(self) -> SegmentDoc:
         n = len(self.points)
+        edge_fields = [f for f in ("part", "edge", "u_range") if getattr(self, f) is not None]
+        if self.kind == "edge":
+            if self.part is None or self.edge is None:
+                raise ValueError("an edge segment needs 'part' (a STEP part of the cell) and 'edge' (its index)")
+            if n or self.orientations is not None or self.normals is not None:
+                raise ValueError("an edge segment takes its points and orientations from the edge; give none")
+            return self
+        if edge_fields or self.face is not None or self.reverse:
+            raise ValueError("'part', 'edge', 'face', 'reverse' and 'u_range' belong to edge segments only")
         if self.kind == "linear" and n != 2:
             raise ValueError(f"a linear segment takes 2 points, got {n}")
         if self.kind == "arc" and n != 3:
@@ -140,7 +168,7 @@ class ProjectDoc(_Model):
     """The whole project document."""
 
     format: Literal["cadpath-project"] = FORMAT
-    version: Literal[2] = VERSION
+    version: Literal[3] = VERSION
     cell: list[CellPartDoc] = Field(default_factory=list)
     frames: list[FrameDoc] = Field(default_factory=list)
     robot: RobotDoc = Field(default_factory=RobotDoc)
