@@ -258,6 +258,40 @@ class Studio:
             self.opt_apply = gui.add_button("Apply to the path")
             self.opt_md = gui.add_markdown("Not run yet.")
             self.opt_map = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8), format="png")
+        with tabs.add_tab("Timing"):
+            self.time_speed = gui.add_number("TCP speed (mm/s)", initial_value=50.0, min=0.1, max=5000.0, step=1.0)
+            self.time_accel = gui.add_number("TCP accel (mm/s²)", initial_value=500.0, min=1.0, max=1e5, step=10.0)
+            self.time_run = gui.add_button("Time the program")
+            self.time_md = gui.add_markdown("Not timed yet.")
+            self.time_plot = gui.add_uplot(
+                data=(np.zeros(2), np.zeros(2), np.zeros(2)),
+                series=(
+                    uplot.Series(label="time (s)"),
+                    uplot.Series(label="TCP speed (mm/s)", stroke="#2060d0", width=2),
+                    uplot.Series(label="asked (mm/s)", stroke="#30a030", width=1, dash=(6.0, 4.0)),
+                ),
+                title="TCP speed against time",
+                aspect=1.8,
+                scales={"x": {"time": False}},
+            )
+            joint_colors = ("#d04040", "#e08020", "#c0b000", "#30a030", "#2080c0", "#8040c0")
+            self.joint_plot = gui.add_uplot(
+                data=tuple(np.zeros(2) for _ in range(8)),
+                series=(
+                    uplot.Series(label="time (s)"),
+                    *(
+                        uplot.Series(label=f"joint {j + 1} (%)", stroke=c, width=1.5)
+                        for j, c in enumerate(joint_colors)
+                    ),
+                    uplot.Series(label="limit (100 %)", stroke="#000000", width=1, dash=(6.0, 4.0)),
+                ),
+                title="Joint speed as a share of its limit",
+                aspect=1.8,
+                scales={"x": {"time": False}},
+            )
+            self.play_rate = gui.add_dropdown("Playback", ("0.25x", "0.5x", "1x", "2x", "4x"), initial_value="1x")
+            self.play_timing = gui.add_button("Play / pause program")
+            self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
         with tabs.add_tab("Simulate"):
             self.sim_force = gui.add_number("Set-point (N)", initial_value=10.0, min=0.1, max=500.0, step=0.5)
             self.sim_tol = gui.add_number("Tolerance (N)", initial_value=3.0, min=0.0, max=100.0, step=0.5)
@@ -366,6 +400,9 @@ class Studio:
         self.export_approach.on_update(g(self._on_approach))
         self.sim_run.on_click(g(self._on_simulate))
         self.replay_play.on_click(g(self._on_play))
+        self.time_run.on_click(g(self._on_time))
+        self.play_timing.on_click(g(self._on_play_timing))
+        self.timeline.on_update(g(lambda e: self._show_time(float(self.timeline.value))))
         self.replay_slider.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
         self.replay_which.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
         self.sim_rules.on_update(
@@ -570,6 +607,85 @@ class Studio:
                 time.sleep(1.0 / fps)
 
         self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-replay")
+        self._playing.start()
+
+    # -- timing and playback -----------------------------------------------------------------
+
+    def _on_time(self, event: Any) -> None:
+        name = self._selected()
+        speed, accel = float(self.time_speed.value) / 1e3, float(self.time_accel.value) / 1e3
+        cycle = self.state.time_path(name, speed=speed, accel=accel)
+        path = cycle.path
+        from cadpath.timing import trapezoid_estimate
+
+        estimate = trapezoid_estimate(float(path.s[-1]), speed, accel)
+        lines = [
+            f"**{name}**: cycle time **{cycle.total:.2f} s** (a trapezoid estimate of the path: {estimate:.2f} s)",
+            "",
+        ]
+        lines += [f"- {part}: {t:.3f} s" for part, t in cycle.parts]
+        stretches = path.slow_stretches()
+        if stretches:
+            lines.append("")
+            lines.append("Slower than asked (red on the path):")
+            for a, b, what in stretches[:8]:
+                low = float(np.min(path.tcp_speed[a : b + 1])) * 1e3
+                lines.append(f"- targets {a}-{b}: down to {low:.1f} mm/s, held back by {what}")
+        else:
+            lines.append(f"\nThe robot holds {speed * 1e3:g} mm/s wherever it is not starting or stopping.")
+        self.time_md.content = "\n".join(lines)
+        t = path.t
+        self.time_plot.data = (t, path.tcp_speed * 1e3, np.full(len(t), speed * 1e3))
+        share = np.abs(path.qd) / path.joint_velocity_limits * 100.0
+        self.joint_plot.data = (t, *(share[:, j] for j in range(6)), np.full(len(t), 100.0))
+        self.timeline.max = max(0.01, round(path.duration, 2))
+        self.timeline.value = 0.0  # type: ignore[misc]  # viser's slider setter is untyped
+        slow = np.zeros(len(t), dtype=bool)
+        for a, b, _ in stretches:
+            slow[a : b + 1] = True
+        targets = self.state.project.targets(name)
+        pts = targets.positions[slow] if slow.any() else np.zeros((0, 3))
+        self.server.scene.add_point_cloud(
+            "/timing/slow", pts.astype(np.float32), (230, 40, 40), point_size=0.006, point_shape="circle"
+        )
+        self._set_status(f"timed {name!r}: cycle time {cycle.total:.2f} s, path {path.duration:.2f} s")
+
+    def _show_time(self, at: float) -> None:
+        if self.state.timing is None:
+            return
+        q, k = self.state.timed_joints(at)
+        self.view.draw_robot(q)
+        path = self.state.timing[1].path
+        self._set_status(
+            f"program time {at:.2f} s of {path.duration:.2f} s: target {k}, {path.tcp_speed[k] * 1e3:.1f} mm/s"
+        )
+
+    def _on_play_timing(self, event: Any) -> None:
+        if self.state.timing is None:
+            raise StudioError("time the program first ('Time the program')")
+        if self._playing is not None and self._playing.is_alive():
+            self._stop_play.set()
+            return
+        self._stop_play = threading.Event()
+        duration = self.state.timing[1].path.duration
+        start = 0.0 if float(self.timeline.value) >= duration - 1e-6 else float(self.timeline.value)
+
+        def loop() -> None:
+            fps = 20.0
+            wall0, at0 = time.perf_counter(), start
+            while not self._stop_play.is_set():
+                rate = float(self.play_rate.value.rstrip("x"))
+                now = time.perf_counter()
+                at = min(duration, at0 + (now - wall0) * rate)  # real time, scaled
+                wall0, at0 = now, at
+                with self.state.lock:
+                    self.timeline.value = round(at, 2)  # type: ignore[misc]  # viser's slider setter is untyped
+                    self._show_time(at)
+                if at >= duration:
+                    break
+                time.sleep(1.0 / fps)
+
+        self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-playback")
         self._playing.start()
 
     def _on_optimize(self, event: Any) -> None:

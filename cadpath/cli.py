@@ -78,6 +78,53 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _cmd_time(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from cadpath.export.calibration import parse_joints
+    from cadpath.reach import CollisionChecker, check_reachability
+    from cadpath.timing import cycle_time, trapezoid_estimate
+
+    project = _open(args.project)
+    robot = project.robot()
+    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    if name is None:
+        print("this project has no paths")
+        return 0
+    targets = project.targets(name)
+    speed, accel = args.speed_mm_s / 1e3, args.accel_mm_s2 / 1e3
+    checker = CollisionChecker(robot, project.cell().world_meshes()) if project.doc.cell else None
+    report = check_reachability(robot, targets, cell=checker)
+    home = None if args.home_deg is None else np.radians(parse_joints(args.home_deg))
+    cycle = cycle_time(
+        robot,
+        targets,
+        speed=speed,
+        accel=accel,
+        approach=args.approach_mm / 1e3,
+        report=report,
+        home=home,
+        force=args.force,
+    )
+    length = float(targets.s[-1])
+    print(
+        f"path {name!r} on the {robot.name.upper()}: {len(targets)} targets over {length * 1e3:.1f} mm at "
+        f"{args.speed_mm_s:g} mm/s, {args.accel_mm_s2:g} mm/s^2"
+    )
+    print(cycle.summary())
+    estimate = trapezoid_estimate(length, speed, accel)
+    print(
+        f"the path by a trapezoid estimate: {estimate:.3f} s (the timed path takes {cycle.path.duration / estimate:.2f}x)"
+    )
+    stretches = cycle.path.slow_stretches()
+    if not stretches:
+        print(f"the robot holds {args.speed_mm_s:g} mm/s wherever it is not starting or stopping")
+    for a, b, what in stretches:
+        low = float(np.min(cycle.path.tcp_speed[a : b + 1])) * 1e3
+        print(f"  targets {a}-{b}: slower than asked, down to {low:.1f} mm/s, held back by {what}")
+    return 0
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     from cadpath.export import ExportOptions, export_path
     from cadpath.export.calibration import parse_joints, parse_taught
@@ -274,6 +321,16 @@ def build_parser(return_subparsers: bool = False) -> Any:
     edges.add_argument("project", help="project JSON file")
     edges.add_argument("--part", help="only this part (default: every STEP part)")
     edges.set_defaults(func=_cmd_edges)
+
+    tim = sub.add_parser("time", help="time a path under the robot's joint limits: cycle time and where it slows")
+    tim.add_argument("project", help="project JSON file")
+    tim.add_argument("--path", help="the path (default: the first)")
+    tim.add_argument("--speed-mm-s", type=float, default=50.0, help="process TCP speed [mm/s] (default 50)")
+    tim.add_argument("--accel-mm-s2", type=float, default=500.0, help="TCP acceleration [mm/s^2] (default 500)")
+    tim.add_argument("--approach-mm", type=float, default=20.0, help="approach and retract distance [mm] (default 20)")
+    tim.add_argument("--home-deg", help="home joint position 'j1,...,j6' [deg]: the joint moves are timed too")
+    tim.add_argument("--force", action="store_true", help="time a path with failing targets anyway")
+    tim.set_defaults(func=_cmd_time)
 
     reach = sub.add_parser("reach", help="check that the project's robot reaches every target")
     reach.add_argument("project", help="project JSON file")

@@ -374,3 +374,36 @@ def test_an_edge_click_on_the_step_part_builds_an_exact_path(page, studio):
     wait_for(lambda: "is a mesh: edges are picked on STEP parts (plate)" in studio.status_text, what="the refusal")
     assert studio.state.project_json() == before
     choose(page, "Mode", "Off (view)")
+
+
+def test_timing_panel_times_the_program_and_plays_it_in_real_time(page, studio):
+    with studio.state.lock:
+        studio.state.select("seam")
+    page.get_by_role("tab", name="Timing").click()
+    page.get_by_role("button", name="Time the program").click()
+    wait_for(lambda: "timed 'seam'" in studio.status_text, timeout=60, what="the timing")
+    name, cycle = studio.state.timing
+    assert name == "seam" and f"cycle time **{cycle.total:.2f} s**" in studio.time_md.content
+    t, tcp, asked = studio.time_plot.data
+    np.testing.assert_allclose(t, cycle.path.t)
+    assert np.max(tcp) <= asked[0] * (1 + 1e-6)
+    assert abs(float(studio.timeline.max) - round(cycle.path.duration, 2)) < 1e-9
+    page.get_by_role("button", name="Play / pause program").click()
+    wait_for(lambda: float(studio.timeline.value) > 0.2, timeout=20, what="the playback to start")
+    w1, v1 = time.time(), float(studio.timeline.value)
+    time.sleep(2.0)
+    w2, v2 = time.time(), float(studio.timeline.value)
+    assert 0.7 <= (v2 - v1) / (w2 - w1) <= 1.3  # program time runs at wall-clock time at 1x
+    page.get_by_role("button", name="Play / pause program").click()  # pause
+    wait_for(lambda: not studio._playing.is_alive(), what="the pause")
+    at = float(studio.timeline.value)
+    time.sleep(0.5)
+    assert float(studio.timeline.value) == at  # paused
+    q, k = studio.state.timed_joints(at)
+    assert cycle.path.t[k] <= at + 1e-9
+    robot, _ = studio.state.robot()
+    pos = studio.state.project.targets("seam").positions
+    near = min(np.linalg.norm(robot.fk(q[None])[0][:3, 3] - pos[j]) for j in (k, min(k + 1, len(pos) - 1)))
+    assert near <= 0.006  # the robot is between the targets it passes at that time
+    time.sleep(1.0)
+    screenshot(page, "09_timing.png")

@@ -19,6 +19,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from cadpath.cell import MESH_FORMATS, CellError, load_mesh
+from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.path.circle import circle_from_points
 from cadpath.path.deviation import segment_deviation
@@ -122,6 +123,8 @@ class StudioState:
         """Pinned IK configuration for the reachability check, e.g. {"elbow": 1}."""
         self.simulation: tuple[str, dict[str, Any]] | None = None
         self.optimization: tuple[str, Any] | None = None
+        self.timing: tuple[str, Any] | None = None
+        """The last timing: (path name, :class:`cadpath.timing.CycleTime`)."""
         """The last tool-rotation search: (path, :class:`cadpath.optimize.RotationResult`)."""
         self._derived: dict[str, tuple[str, Derived]] = {}
         self._reach: dict[str, tuple[str, Any]] = {}
@@ -707,6 +710,39 @@ class StudioState:
         }
 
     # -- robot -------------------------------------------------------------------------------
+
+    # -- timing ------------------------------------------------------------------------------
+
+    def time_path(self, name: str, *, speed: float, accel: float) -> Any:
+        """The cycle time of a path's program (approach, path, retract at the export's approach
+        distance) under the robot's limits; kept in :attr:`timing`."""
+        from cadpath.timing import TimingError, cycle_time
+
+        if self.derived(name) is None:
+            raise StudioError(f"path {name!r} has no targets to time")
+        robot, _ = self.robot()
+        report = self.reach(name)
+        try:
+            result = cycle_time(
+                robot, self.project.targets(name), speed=speed, accel=accel, approach=self.approach, report=report
+            )
+        except TimingError as err:
+            raise StudioError(f"timing refused: {err}") from err
+        self.timing = (name, result)
+        return result
+
+    def timed_joints(self, at: float) -> tuple[FloatArray, int]:
+        """The joints of the last timing at time ``at`` [s] into the path (linear between
+        targets) and the target passed last."""
+        if self.timing is None:
+            raise StudioError("time the path first")
+        path = self.timing[1].path
+        t = np.clip(float(at), 0.0, path.duration)
+        k = int(np.clip(np.searchsorted(path.t, t, side="right") - 1, 0, len(path.t) - 1))
+        if k + 1 >= len(path.t) or path.t[k + 1] <= path.t[k]:
+            return np.asarray(path.q[k]), k
+        f = (t - path.t[k]) / (path.t[k + 1] - path.t[k])
+        return np.asarray(path.q[k] + f * (path.q[k + 1] - path.q[k])), k
 
     # -- optimisation ------------------------------------------------------------------------
 

@@ -1,0 +1,103 @@
+"""Timing: time-optimal parameterisation under joint and TCP limits, and the cycle time.
+
+References: the closed form L / v + v / a of a trapezoidal profile for a straight line far from
+the joint limits, finite differences of the returned joint path against the returned joint
+velocities, and the limits themselves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cadpath.path import Path
+from cadpath.path.segments import TOOL_DOWN, LinearSegment
+from cadpath.reach import check_reachability
+from cadpath.robot import load_robot
+from cadpath.timing import TimingError, cycle_time, joint_move_time, plan_timing, trapezoid_estimate
+
+ROBOT = load_robot("ur5", base=np.diag([-1.0, -1.0, 1.0, 1.0]), tcp=np.eye(4))
+
+
+def _line(y: float, length: float = 0.6, step: float = 0.002):  # type: ignore[no-untyped-def]
+    a, b = [-length / 2, y, 0.3], [length / 2, y, 0.3]
+    targets = Path([LinearSegment([a, b], TOOL_DOWN, step=step, spacing="uniform")]).discretize()
+    return targets, check_reachability(ROBOT, targets, collisions=False)
+
+
+def test_a_straight_line_far_from_the_limits_takes_the_trapezoid_time():
+    targets, report = _line(0.3)
+    v, a = 0.1, 1.0
+    timing = plan_timing(ROBOT, targets, speed=v, accel=a, report=report)
+    length = float(targets.s[-1])
+    assert abs(timing.duration - (length / v + v / a)) <= 0.02 * (length / v + v / a)
+    assert abs(timing.duration - trapezoid_estimate(length, v, a)) <= 0.02 * timing.duration
+    middle = (targets.s > 0.1 * length) & (targets.s < 0.9 * length)
+    np.testing.assert_allclose(timing.tcp_speed[middle], v, rtol=1e-3)
+    assert {timing.limiting[i] for i in np.flatnonzero(middle)} == {"tcp speed"}
+    assert timing.t[0] == 0.0 and np.all(np.diff(timing.t) > 0)
+    # the joint velocities are the derivatives of the joint path along the timing
+    dq = np.gradient(timing.q, timing.t, axis=0)
+    np.testing.assert_allclose(dq[middle], timing.qd[middle], atol=2e-3 * np.abs(timing.qd).max())
+
+
+def test_the_timed_joint_path_is_the_checked_one():
+    targets, report = _line(0.25)
+    timing = plan_timing(ROBOT, targets, speed=0.05, accel=0.5, report=report)
+    assert np.array_equal(timing.q, report.q)
+    fresh = plan_timing(ROBOT, targets, speed=0.05, accel=0.5, q_start=report.q[0])
+    np.testing.assert_allclose(fresh.q, report.q, atol=1e-12)
+
+
+def test_near_the_shoulder_singularity_a_named_joint_slows_the_line_within_its_limits():
+    targets, report = _line(0.112)  # the wrist centre passes the shoulder's inner cylinder
+    v, a = 0.25, 2.0
+    timing = plan_timing(ROBOT, targets, speed=v, accel=a, report=report)
+    length = float(targets.s[-1])
+    assert timing.duration > 1.01 * (length / v + v / a)
+    stretches = timing.slow_stretches()
+    assert stretches and all(what.startswith("joint 1 ") for _, _, what in stretches)
+    assert np.all(np.abs(timing.qd) <= timing.joint_velocity_limits * (1 + 1e-6))
+    assert np.all(np.abs(timing.qdd) <= timing.joint_acceleration_limits * (1 + 1e-6))
+    assert np.all(timing.tcp_speed <= v * (1 + 1e-6))
+    slowest = int(np.argmin(timing.tcp_speed[10:-10])) + 10
+    assert timing.limiting[slowest].startswith("joint 1")
+
+
+def test_the_cycle_time_adds_up():
+    targets, report = _line(0.3, length=0.2)
+    home = np.radians([0.0, -90.0, 90.0, -90.0, -90.0, 0.0])
+    v, a = 0.05, 0.5
+    cycle = cycle_time(ROBOT, targets, speed=v, accel=a, approach=0.02, report=report, home=home)
+    names = [n for n, _ in cycle.parts]
+    assert names == ["joint move to the approach", "approach", "path", "retract", "joint move home"]
+    assert abs(cycle.total - sum(t for _, t in cycle.parts)) <= 1e-12
+    parts = dict(cycle.parts)
+    # 20 mm straight in and out, from and to rest: the trapezoid of 20 mm
+    assert parts["approach"] == pytest.approx(0.02 / v + v / a, rel=0.02)
+    assert parts["retract"] == pytest.approx(0.02 / v + v / a, rel=0.02)
+    assert parts["path"] == pytest.approx(cycle.path.duration)
+    vmax, amax = cycle.path.joint_velocity_limits, cycle.path.joint_acceleration_limits
+    assert parts["joint move to the approach"] > 0
+    # a joint move: the slowest joint's trapezoid, closed form
+    d = np.pi / 2
+    assert joint_move_time(np.zeros(6), [0, 0, d, 0, 0, 0], vmax, amax) == pytest.approx(
+        d / vmax[2] + vmax[2] / amax[2] if d >= vmax[2] ** 2 / amax[2] else 2 * np.sqrt(d / amax[2])
+    )
+    assert "cycle time" in cycle.summary()
+
+
+def test_bad_timing_input_is_refused_with_the_reason():
+    targets, report = _line(0.3)
+    for speed in (0.0, -1.0, float("nan"), "fast"):
+        with pytest.raises(TimingError, match="speed must be"):
+            plan_timing(ROBOT, targets, speed=speed, accel=1.0, report=report)
+    with pytest.raises(TimingError, match="accel must be positive"):
+        plan_timing(ROBOT, targets, speed=0.1, accel=0.0, report=report)
+    with pytest.raises(TimingError, match="joint_velocity_limits must be 6 positive numbers"):
+        plan_timing(ROBOT, targets, speed=0.1, accel=1.0, report=report, joint_velocity_limits=[1, 2, 3])
+    far = Path([LinearSegment([[0.5, 0.3, 0.3], [1.5, 0.3, 0.3]], TOOL_DOWN, step=0.01)]).discretize()
+    far_report = check_reachability(ROBOT, far, collisions=False)
+    assert not far_report.ok.all()
+    with pytest.raises(TimingError, match=r"targets fail the reachability check \(.*\); make the path reachable first"):
+        plan_timing(ROBOT, far, speed=0.1, accel=1.0, report=far_report)
