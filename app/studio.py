@@ -345,6 +345,11 @@ class Studio:
             self.export_home = gui.add_text("Home joints (deg)", initial_value="", hint="j1,...,j6; empty: no home")
             self.export_payload = gui.add_number("Tool mass (kg)", initial_value=1.0, min=0.0, max=100.0, step=0.1)
             self.export_force = gui.add_checkbox("Export unreachable targets too", initial_value=False)
+            self.export_timed = gui.add_checkbox(
+                "Timed speeds",
+                initial_value=False,
+                hint="each move at the speed the robot holds under its joint limits",
+            )
             self.export_taught = gui.add_text(
                 "Taught frame points (mm)",
                 initial_value="",
@@ -730,6 +735,7 @@ class Studio:
             home_deg=parse_joints(home) if home else None,
             payload=float(self.export_payload.value),
             force=bool(self.export_force.value),
+            timed_speeds=bool(self.export_timed.value),
             units=self.export_units.value,
             rotation=self.export_rotation.value,
             taught_mm=parse_taught(self.export_taught.value) if self.export_taught.value.strip() else None,

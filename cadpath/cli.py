@@ -145,6 +145,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         rotation=args.rotation,
         taught_mm=None if args.taught is None else parse_taught(args.taught),
         force=args.force,
+        timed_speeds=args.timed_speeds,
     )
     _progress(f"checking the path with approach and retract on the {project.doc.robot.model.upper()}")
     result = export_path(project, options)
@@ -365,6 +366,9 @@ def build_parser(return_subparsers: bool = False) -> Any:
     exp.add_argument("--home-deg", help="home joint position 'j1,...,j6' [deg] of the robot run on, first and last")
     exp.add_argument("--payload-kg", type=float, default=1.0, help="tool mass [kg] (default 1)")
     exp.add_argument("--force", action="store_true", help="export even with unreachable targets (listed in the file)")
+    exp.add_argument(
+        "--timed-speeds", action="store_true", help="each move at the speed the robot holds under its joint limits"
+    )
     exp.set_defaults(func=_cmd_export)
 
     opt = sub.add_parser("optimize", help="turn the tool about its own axis so that the robot reaches the path")

@@ -63,6 +63,7 @@ class ParsedMove:
     radius: float = 0.0  # [m]
     zone: list[float] = field(default_factory=list)  # RAPID: all zone sizes [m]
     local: np.ndarray | None = None  # end position as printed in the work frame [m]
+    speed: float = 0.0  # TCP speed of the move [m/s] (linear and circular moves)
 
 
 @dataclass
@@ -113,10 +114,12 @@ def parse_urscript(text):
             local = _ur_pose(m.group(2))
             speed = float(m.group(3))
             moves.append(
-                ParsedMove("linear", variables[m.group(1)] @ local, radius=float(m.group(4)), local=local[:3, 3])
+                ParsedMove(
+                    "linear", variables[m.group(1)] @ local, radius=float(m.group(4)), local=local[:3, 3], speed=speed
+                )
             )
         elif m := re.fullmatch(
-            rf"movec\(pose_trans\((\w+), {_UR_POSE}\), pose_trans\((\w+), {_UR_POSE}\), a={NUM}, v={NUM}, r=({NUM}), mode=0\)",
+            rf"movec\(pose_trans\((\w+), {_UR_POSE}\), pose_trans\((\w+), {_UR_POSE}\), a={NUM}, v=({NUM}), r=({NUM}), mode=0\)",
             ln,
         ):
             via, local = _ur_pose(m.group(2)), _ur_pose(m.group(4))
@@ -125,8 +128,9 @@ def parse_urscript(text):
                     "circular",
                     variables[m.group(3)] @ local,
                     via=variables[m.group(1)] @ via,
-                    radius=float(m.group(5)),
+                    radius=float(m.group(6)),
                     local=local[:3, 3],
+                    speed=float(m.group(5)),
                 )
             )
         else:
@@ -196,6 +200,7 @@ def parse_rapid(text):
                     radius=zone[0],
                     zone=zone,
                     local=np.array(local) / 1000 if pose is not None else None,
+                    speed=speeds[m.group(3)],
                 )
             )
         elif m := re.fullmatch(r"MoveC (\w+), (\w+), (\w+), (\w+), (\w+) \\WObj:=(\w+);", ln):
@@ -204,7 +209,15 @@ def parse_rapid(text):
             zone = [0.0] * 4 if m.group(4) == "fine" else zones[m.group(4)]
             w = wobjs[m.group(6)]
             moves.append(
-                ParsedMove("circular", w @ pose, via=w @ via, radius=zone[0], zone=zone, local=np.array(local) / 1000)
+                ParsedMove(
+                    "circular",
+                    w @ pose,
+                    via=w @ via,
+                    radius=zone[0],
+                    zone=zone,
+                    local=np.array(local) / 1000,
+                    speed=speeds[m.group(3)],
+                )
             )
         else:
             raise AssertionError(f"not a RAPID line this parser knows: {ln!r}")
@@ -238,7 +251,7 @@ def parse_krl(src, dat):
     lines = [ln for ln in lines if ln]
     shead = re.fullmatch(r"DEF (\w+)\(\)", lines[0])
     assert shead and lines[-1] == "END" and shead.group(1) == head.group(1), "DEF and DEFDAT names agree"
-    base, tool, cdis, speed = np.eye(4), np.eye(4), 0.0, 0.0
+    base, tool, cdis, speed, program_speed = np.eye(4), np.eye(4), 0.0, 0.0, 0.0
     moves = []
     for ln in lines[1:-1]:
         if m := re.fullmatch(rf"\$BASE = {_KRL_FRAME}", ln):
@@ -249,6 +262,7 @@ def parse_krl(src, dat):
             cdis = float(m.group(1)) / 1000.0
         elif m := re.fullmatch(rf"\$VEL\.CP = ({NUM})", ln):
             speed = float(m.group(1))
+            program_speed = program_speed or speed  # the program's speed: the first one set
         elif re.fullmatch(
             rf"(\$ACC\.CP = {NUM}|\$LOAD\.M = {NUM}|\$LOAD\.CM = \{{.*\}}|\$ORI_TYPE = #VAR|\$CIRC_TYPE = #BASE|BAS\(#\w+, \d+\))",
             ln,
@@ -261,13 +275,22 @@ def parse_krl(src, dat):
             )
         elif m := re.fullmatch(r"LIN (\w+)( C_DIS)?", ln):
             pose, local = points[m.group(1)]
-            moves.append(ParsedMove("linear", base @ pose, radius=cdis if m.group(2) else 0.0, local=local))
+            moves.append(
+                ParsedMove("linear", base @ pose, radius=cdis if m.group(2) else 0.0, local=local, speed=speed)
+            )
         elif m := re.fullmatch(r"CIRC (\w+), (\w+)( C_DIS)?", ln):
             via, _ = points[m.group(1)]
             pose, local = points[m.group(2)]
             moves.append(
-                ParsedMove("circular", base @ pose, via=base @ via, radius=cdis if m.group(3) else 0.0, local=local)
+                ParsedMove(
+                    "circular",
+                    base @ pose,
+                    via=base @ via,
+                    radius=cdis if m.group(3) else 0.0,
+                    local=local,
+                    speed=speed,
+                )
             )
         else:
             raise AssertionError(f"not a KRL .src line this parser knows: {ln!r}")
-    return Program(shead.group(1), moves, tool, base, [shead.group(1), *points], speed)
+    return Program(shead.group(1), moves, tool, base, [shead.group(1), *points], program_speed)

@@ -101,3 +101,41 @@ def test_bad_timing_input_is_refused_with_the_reason():
     assert not far_report.ok.all()
     with pytest.raises(TimingError, match=r"targets fail the reachability check \(.*\); make the path reachable first"):
         plan_timing(ROBOT, far, speed=0.1, accel=1.0, report=far_report)
+
+
+@pytest.mark.parametrize("fmt", ["urscript", "rapid", "krl"])
+def test_timed_speeds_in_programs_are_ones_the_joints_can_hold(fmt):
+    from pathlib import Path as FilePath
+
+    from cadpath.export import ExportOptions, export_path
+    from cadpath.project import Project
+    from tests.program_parsers import parse_krl, parse_rapid, parse_urscript
+
+    project = Project.open(FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json")
+    asked = 0.5
+    # every target a linear move, so that move i goes into target i
+    plain = export_path(project, ExportOptions(fmt=fmt, path="seam", speed=asked, arcs="linear"))
+    timed = export_path(project, ExportOptions(fmt=fmt, path="seam", speed=asked, arcs="linear", timed_speeds=True))
+
+    def parse(result):  # type: ignore[no-untyped-def]
+        texts = [t for _, t in result.files]
+        return {"urscript": parse_urscript, "rapid": parse_rapid, "krl": parse_krl}[fmt](*texts)
+
+    a, b = parse(plain), parse(timed)
+    assert len(a.moves) == len(b.moves)
+    for ma, mb in zip(a.moves, b.moves, strict=True):  # the same poses, only the speeds differ
+        if ma.pose is not None:
+            np.testing.assert_allclose(mb.pose, ma.pose, atol=1e-9)
+    path_moves = [m for m in b.moves if m.kind in ("linear", "circular")][1:-1]  # the path, not in and out
+    speeds = np.array([m.speed for m in path_moves])
+    assert np.all(speeds <= asked + 1e-6) and np.any(speeds < 0.5 * asked)
+    assert all(m.speed == pytest.approx(asked) for m in a.moves if m.kind in ("linear", "circular"))
+    # at each move's own speed the joints stay within their limits: |dq/ds| v <= v_max, with dq/ds
+    # from the checked joint path's differences (the limits from the data sheet)
+    q = timed.report.q[timed.approach_count : timed.approach_count + len(timed.job.poses)]
+    s = timed.job.s
+    slope = np.abs(np.diff(q, axis=0)) / np.diff(s)[:, None]
+    vmax = np.radians([180.0] * 6)
+    assert len(path_moves) == len(s) - 1  # the moves into targets 1 .. N - 1
+    per_target = np.array([m.speed for m in path_moves])
+    assert np.all(slope * per_target[:, None] <= vmax * 1.1)

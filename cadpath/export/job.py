@@ -67,6 +67,9 @@ class ExportJob:
     """Arc length of every target [m], shape (N,), for tables."""
     segment: NDArray[np.int64] | None = None
     """Segment index of every target, shape (N,), for tables."""
+    move_speeds: FloatArray | None = None
+    """Per target, the TCP speed [m/s] of the move into it that the robot holds (from the timing);
+    None: :attr:`speed` for every move."""
     unreachable: tuple[int, ...] = ()
     """Targets exported although the reachability check failed them (written as a warning)."""
     notes: tuple[str, ...] = ()
@@ -104,8 +107,27 @@ class ExportJob:
         return self.tcp[:3, 3] / 2 if self.payload_cog is None else np.asarray(self.payload_cog, dtype=np.float64)
 
     def moves(self) -> list[Move]:
-        """The program's motions (see :mod:`cadpath.export.motion`)."""
-        return program_moves(self.poses, self.approach, self.arcs)
+        """The program's motions (see :mod:`cadpath.export.motion`), with :attr:`move_speeds`
+        applied: a move over several targets (a circular piece) takes the lowest of theirs."""
+        moves = program_moves(self.poses, self.approach, self.arcs)
+        if self.move_speeds is None:
+            return moves
+        from dataclasses import replace
+
+        speeds = np.asarray(self.move_speeds, dtype=np.float64)
+        ends = [int(m.tag) if m.tag.isdigit() else None for m in moves]
+        out, prev = [], 0
+        for k, m in enumerate(moves):
+            if m.kind == "joint" or m.tag in ("app", "ret") or (m.tag == "0" and k <= 1):
+                out.append(m)
+                continue
+            here = ends[k]
+            end: int = here if here is not None else next((e for e in ends[k + 1 :] if e is not None), len(speeds) - 1)
+            speed = float(np.min(speeds[prev + 1 : end + 1])) if end > prev else float(speeds[end])
+            out.append(replace(m, speed=min(self.speed, speed)))
+            if here is not None:
+                prev = here
+        return out
 
     def warning_lines(self) -> list[str]:
         if not self.unreachable:

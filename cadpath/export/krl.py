@@ -66,7 +66,12 @@ def _src(job: ExportJob, moves: list[Move], prog: str, pp: str, names: Namer) ->
     if job.home is not None:
         lines.append(f"  PTP {pp}HOME")
     current = None
+    vel = round(job.speed, 6)
     for i, m in enumerate(moves):
+        want = round(job.speed if m.speed is None else m.speed, 6)
+        if m.kind != "joint" and want != vel:  # a timed move's own speed
+            lines.append(f"  $VEL.CP = {want:.6f}")
+            vel = want
         r = radii[i]
         if r > 0 and r != current:
             lines.append(f"  $APO.CDIS = {r:.3f}")

@@ -60,6 +60,8 @@ class Move:
     """The move must end exactly at its pose (no blend): approach, first and last target, retract."""
     tag: str = ""
     """A short name of the end point: the target index, "app", "ret", or "c<k>" for a circle point."""
+    speed: float | None = None
+    """TCP speed of this move [m/s]; None: the program's speed."""
 
 
 def _along_tool(pose: FloatArray, distance: float) -> FloatArray:

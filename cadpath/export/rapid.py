@@ -7,7 +7,7 @@ import re
 import numpy as np
 
 from cadpath.export.job import ExportJob
-from cadpath.export.motion import blend_radii
+from cadpath.export.motion import Move, blend_radii
 from cadpath.export.names import Namer
 from cadpath.export.rotations import quaternions
 
@@ -72,6 +72,16 @@ def rapid(job: ExportJob) -> str:
         f'  TASK PERS wobjdata {wobj} := [FALSE,TRUE,"",[{_vec(job.frame[:3, 3] * _MM)},{_vec(fq, 9)}],[[0,0,0],[1,0,0,0]]];'
     )
     lines.append(f"  CONST speeddata {speed} := [{job.speed * _MM:.3f},500,5000,1000];")
+    speeds: dict[float, str] = {}  # the slower moves' own speeddata (timed speeds), by mm/s printed
+    for m in moves:
+        mm_s = round(float(m.speed) * _MM, 3) if m.speed is not None else None
+        if mm_s is not None and mm_s != round(job.speed * _MM, 3) and mm_s not in speeds:
+            speeds[mm_s] = names.name(f"v_cadpath{len(speeds)}", "v")
+            lines.append(f"  CONST speeddata {speeds[mm_s]} := [{mm_s:.3f},500,5000,1000];")
+
+    def speed_of(m: Move) -> str:
+        return speed if m.speed is None else speeds.get(round(float(m.speed) * _MM, 3), speed)
+
     zones: dict[float, str] = {}
     for r in radii:
         if r > 0 and float(r) not in zones:
@@ -101,9 +111,9 @@ def rapid(job: ExportJob) -> str:
         if m.kind == "joint":
             lines.append(f"    MoveJ {pp}{m.tag}, {speed}, fine, {tail} ! {m.label}")
         elif m.kind == "circular":
-            lines.append(f"    MoveC {pp}{m.tag}v, {pp}{m.tag}, {speed}, {zone}, {tail} ! {m.label}")
+            lines.append(f"    MoveC {pp}{m.tag}v, {pp}{m.tag}, {speed_of(m)}, {zone}, {tail} ! {m.label}")
         else:
-            lines.append(f"    MoveL {pp}{m.tag}, {speed}, {zone}, {tail} ! {m.label}")
+            lines.append(f"    MoveL {pp}{m.tag}, {speed_of(m)}, {zone}, {tail} ! {m.label}")
     if job.home is not None:
         lines.append(f"    MoveAbsJ {home}, {speed}, fine, {tail}")
     lines.append("  ENDPROC")

@@ -70,9 +70,11 @@ def urscript(job: ExportJob) -> str:
         elif m.kind == "circular":
             assert m.via is not None
             via = f"pose_trans({frame}, {_pose(np.concatenate([m.via[:3, 3], rotvecs(m.via[None, :3, :3])[0]]))})"
-            lines.append(f"  movec({via}, {target}, a={a:.6f}, v={v:.6f}, r={radii[i]:.6f}, mode=0)  # {m.label}")
+            mv = v if m.speed is None else m.speed
+            lines.append(f"  movec({via}, {target}, a={a:.6f}, v={mv:.6f}, r={radii[i]:.6f}, mode=0)  # {m.label}")
         else:
-            lines.append(f"  movel({target}, a={a:.6f}, v={v:.6f}, r={radii[i]:.6f})  # {m.label}")
+            mv = v if m.speed is None else m.speed
+            lines.append(f"  movel({target}, a={a:.6f}, v={mv:.6f}, r={radii[i]:.6f})  # {m.label}")
     if job.home is not None:
         lines.append(f"  movej({_joints(job.home)}, a={qa:.6f}, v={qv:.6f})  # home")
     lines.append("end")

@@ -56,6 +56,9 @@ class ExportOptions:
     taught_mm: Any = None
     """The frame's three points as taught on the robot (3, 3) [mm, controller base frame]."""
     force: bool = False
+    timed_speeds: bool = False
+    """Write each move at the speed the robot holds there (:func:`cadpath.timing.plan_timing`
+    under the joint limits at ``speed`` and ``acceleration``), never above ``speed``."""
     """Export even when targets fail the check or the taught triangle does not match."""
 
 
@@ -95,7 +98,7 @@ def _line(start: FloatArray, distance: float, include_end: bool) -> FloatArray:
 
 def _arcs(project: Any, name: str, segment: np.ndarray, T_frame_world: FloatArray) -> tuple[ArcSpan, ...]:
     spans = []
-    for k, seg in enumerate(project.path_doc(name).segments):
+    for k, seg in enumerate(project.build_path(name).segments):  # library segments: targets' indices
         if seg.kind != "arc":
             continue
         idx = np.flatnonzero(segment == k)
@@ -106,6 +109,19 @@ def _arcs(project: Any, name: str, segment: np.ndarray, T_frame_world: FloatArra
         centre = T_frame_world[:3, :3] @ circle.centre + T_frame_world[:3, 3]
         spans.append(ArcSpan(start, int(idx[-1]), centre, T_frame_world[:3, :3] @ circle.normal))
     return tuple(spans)
+
+
+def _held_speeds(project: Any, world: Any, q: FloatArray, options: ExportOptions) -> FloatArray:
+    """Per target, the speed [m/s] of the move into it that the robot holds under its joint
+    limits: the faster of the timed speeds at the move's two ends (a move from or to rest takes
+    the other end's; the controller ramps from rest itself), never above the asked speed."""
+    from cadpath.timing import plan_timing
+
+    timing = plan_timing(project.robot(), world, speed=options.speed, accel=options.acceleration, q=q)
+    v = timing.tcp_speed
+    held = np.full(len(world), float(options.speed))
+    held[1:] = np.clip(np.maximum(v[:-1], v[1:]), 1e-3, options.speed)
+    return held
 
 
 def _merge(executed: Any, cad: Any) -> Any:
@@ -231,6 +247,11 @@ def export_path(
     if options.home_deg is not None:
         notes.append("home: " + ", ".join(f"{v:g}" for v in options.home_deg) + " deg (joints of the robot run on)")
     arcs = _arcs(project, name, world.segment, invert_pose(T_world_frame)) if options.arcs == "circular" else ()
+    move_speeds = None
+    if options.timed_speeds:
+        move_speeds = _held_speeds(project, world, report.q[n_app : n_app + n], options)
+        slow = int(np.sum(move_speeds < options.speed * (1 - 1e-9)))
+        notes.append(f"timed speeds: {slow} of {n - 1} moves slower than {options.speed * 1e3:g} mm/s (joint limits)")
     job = ExportJob(
         name=name,
         poses=poses,
@@ -248,6 +269,7 @@ def export_path(
         payload=options.payload,
         s=world.s,
         segment=world.segment,
+        move_speeds=move_speeds,
         unreachable=tuple(bad),
         notes=tuple(notes),
     )

@@ -115,6 +115,7 @@ def plan_timing(
     joint_acceleration_limits: Any = None,
     force: bool = False,
     max_grid_step: float = MAX_GRID_STEP,
+    q: FloatArray | None = None,
 ) -> Timing:
     """The fastest motion along the targets under the joint and process limits (see the module).
 
@@ -129,6 +130,7 @@ def plan_timing(
             model's (see :func:`cadpath.timing.limits.default_limits`).
         force: time a path with failing targets anyway (through the joint solution the check
             kept for them); otherwise refused.
+        q: the checked joint path (N, 6) [rad] itself, in place of ``report`` (an export's, say).
 
     Raises:
         TimingError: a speed or acceleration that is not positive, limits of the wrong shape,
@@ -143,13 +145,20 @@ def plan_timing(
     vel_default, acc_default = default_limits(robot)
     vmax = _limits(joint_velocity_limits, vel_default, "joint_velocity_limits", "rad/s")
     amax = _limits(joint_acceleration_limits, acc_default, "joint_acceleration_limits", "rad/s^2")
-    if report is None:
-        from cadpath.reach import check_reachability
+    if q is not None:
+        q_given = np.asarray(q, dtype=np.float64)
+        if q_given.shape != (len(targets), 6) or not np.all(np.isfinite(q_given)):
+            raise TimingError(f"q must be the joint path ({len(targets)}, 6) [rad], got shape {q_given.shape}")
+        failing: list[int] = []
+    else:
+        if report is None:
+            from cadpath.reach import check_reachability
 
-        report = check_reachability(robot, targets, q_start=q_start, collisions=False)
-    if len(report) != len(targets):
-        raise TimingError(f"the report has {len(report)} targets, the path {len(targets)}; check these targets")
-    failing = list(map(int, report.failing))
+            report = check_reachability(robot, targets, q_start=q_start, collisions=False)
+        if len(report) != len(targets):
+            raise TimingError(f"the report has {len(report)} targets, the path {len(targets)}; check these targets")
+        failing = list(map(int, report.failing))
+        q_given = np.asarray(report.q, dtype=np.float64)
     if failing and not force:
         shown = ", ".join(map(str, failing[:10])) + (" ..." if len(failing) > 10 else "")
         raise TimingError(
@@ -157,7 +166,7 @@ def plan_timing(
             f"({shown}); make the path reachable first, or time it anyway with force=True"
         )
     s_all = np.asarray(targets.s, dtype=np.float64)
-    q_all = np.asarray(report.q, dtype=np.float64)
+    q_all = q_given
     n = len(s_all)
     if n < 2 or s_all[-1] <= 0:
         zeros = np.zeros((n, 6))
