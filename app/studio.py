@@ -52,17 +52,44 @@ def _tables_markdown() -> str:
     return "\n".join(rows)
 
 
-def _optimization_map(result: Any) -> np.ndarray:
+def _map_columns(n: int) -> np.ndarray:
+    """The targets shown as the optimisation map's columns (at most 400, sampled)."""
+    return np.unique(np.linspace(0, n - 1, min(n, 400)).round().astype(int))
+
+
+def _optimization_map(result: Any, pins: dict[int, float] | None = None) -> np.ndarray:
     """The optimisation map: target index (x) x angle (y, up), reachable green, not grey, the
-    chosen rotation black; 2 pixels a cell, at most 400 targets wide (sampled)."""
+    chosen rotation black, pinned angles blue; 2 pixels a cell, at most 400 targets wide."""
     ok = np.asarray(result.state_ok)  # (N, K)
     n, k = ok.shape
-    cols = np.unique(np.linspace(0, n - 1, min(n, 400)).round().astype(int))
+    cols = _map_columns(n)
     img = np.where(ok[cols].T[::-1, :, None], np.array([60, 190, 90], np.uint8), np.array([200, 200, 200], np.uint8))
     grid = np.asarray(result.grid_deg)
     rows = k - 1 - np.argmin(np.abs(grid[None, :] - np.asarray(result.angles_deg)[cols, None]), axis=1)
     img[rows, np.arange(len(cols))] = 0
+    for target, angle in (pins or {}).items():
+        col = int(np.argmin(np.abs(cols - target)))
+        img[k - 1 - int(np.argmin(np.abs(grid - angle))), max(0, col - 1) : col + 2] = (30, 60, 230)
     return np.repeat(np.repeat(img, 3, axis=0), 2, axis=1)
+
+
+def _floor_tiles(xy: np.ndarray, size: float, z: float, colors: np.ndarray) -> Any:
+    """Flat square tiles (a trimesh with face colours) centred on ``xy`` (M, 2) at height ``z``."""
+    import trimesh
+
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * size / 2
+    verts = (xy[:, None, :] + corners[None]).reshape(-1, 2)
+    verts = np.column_stack([verts, np.full(len(verts), z)])
+    base = 4 * np.arange(len(xy))[:, None]
+    faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+    face_colors = np.concatenate([colors, colors]).astype(np.uint8)
+    rgba = np.column_stack([face_colors, np.full(len(face_colors), 230, np.uint8)])
+    return trimesh.Trimesh(verts, faces, face_colors=rgba, process=False)
+
+
+def _yaw_wxyz(yaw_deg: float) -> tuple[float, float, float, float]:
+    half = np.radians(yaw_deg) / 2.0
+    return (float(np.cos(half)), 0.0, 0.0, float(np.sin(half)))
 
 
 def _surface_image(rules: str) -> np.ndarray:
@@ -258,6 +285,13 @@ class Studio:
             self.opt_apply = gui.add_button("Apply to the path")
             self.opt_md = gui.add_markdown("Not run yet.")
             self.opt_map = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8), format="png")
+            gui.add_markdown("**Base placement**: where to put the robot (z up, at its height) for this path.")
+            self.base_x = gui.add_vector2("Base x from, to (mm)", initial_value=(-300.0, 300.0), step=10.0)
+            self.base_y = gui.add_vector2("Base y from, to (mm)", initial_value=(-300.0, 300.0), step=10.0)
+            self.base_yaw_range = gui.add_vector2("Base yaw from, to (deg)", initial_value=(-180.0, 180.0), step=5.0)
+            self.base_run = gui.add_button("Run base placement")
+            self.base_apply = gui.add_button("Move the robot there")
+            self.base_md = gui.add_markdown("Not run yet.")
         with tabs.add_tab("Timing"):
             self.time_speed = gui.add_number("TCP speed (mm/s)", initial_value=50.0, min=0.1, max=5000.0, step=1.0)
             self.time_accel = gui.add_number("TCP accel (mm/s²)", initial_value=500.0, min=1.0, max=1e5, step=10.0)
@@ -406,6 +440,8 @@ class Studio:
         self.sim_run.on_click(g(self._on_simulate))
         self.replay_play.on_click(g(self._on_play))
         self.time_run.on_click(g(self._on_time))
+        self.base_run.on_click(g(self._on_place_base))
+        self.base_apply.on_click(g(self._on_apply_base))
         self.play_timing.on_click(g(self._on_play_timing))
         self.timeline.on_update(g(lambda e: self._show_time(float(self.timeline.value))))
         self.replay_slider.on_update(g(lambda e: self._show_sample(int(self.replay_slider.value))))
@@ -446,7 +482,25 @@ class Studio:
             self.state.reach(self.state.selected_path)
         self.refresh()
 
+    def _sync_robot_fields(self) -> None:
+        """The Robot tab's base fields show the document's base (after undo, redo, an apply or an
+        edit from another tab); their update callbacks then find nothing to change."""
+        base = np.asarray(self.state.doc.robot.base, dtype=np.float64)
+        bx, by, bz = (round(float(v), 6) for v in base[:3, 3] * 1e3)
+        xyz = (bx, by, bz)
+        yaw = round(float(np.degrees(np.arctan2(base[1, 0], base[0, 0]))), 6)
+        self._syncing = True  # the setters may run the fields' callbacks at once: not an edit
+        try:
+            if tuple(round(float(v), 6) for v in self.base_xyz.value) != xyz:
+                self.base_xyz.value = xyz  # type: ignore[misc]  # viser's setter is untyped
+            if round(float(self.base_yaw.value), 6) != yaw:
+                self.base_yaw.value = yaw  # type: ignore[misc]
+        finally:
+            self._syncing = False
+
     def _on_base(self, event: Any) -> None:
+        if getattr(self, "_syncing", False):
+            return
         yaw = np.radians(float(self.base_yaw.value))
         base = np.eye(4)
         base[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
@@ -700,13 +754,83 @@ class Studio:
             name, range_deg=float(self.opt_range.value), step_deg=float(self.opt_step.value)
         )
         self.opt_map.image = _optimization_map(result)
+        self._draw_map_in_scene(name, result)
         verdict = "a sequence exists" if result.feasible else "blocked: " + "; ".join(result.why.values())
         self.opt_md.content = (
             f"**{name}**: reachable {before.fraction * 100:.1f} % now, {result.report.fraction * 100:.1f} % with the "
             f"optimised rotation ({verdict}).  \nMap: target (right) x angle (up); green reachable, grey not, "
-            "black the chosen rotation. *Apply* stores it in the path (undoable)."
+            "black the chosen rotation, blue the pinned angles. *Apply* stores it in the path (undoable). "
+            "Click on the map standing behind the cell to pin the tool angle at a target (the search runs again)."
         )
         self._set_status(f"optimised {name!r}: {before.fraction * 100:.1f} % -> {result.report.fraction * 100:.1f} %")
+
+    #: Where the clickable optimisation map stands in the scene: centre [m], width, height [m].
+    MAP_CENTRE, MAP_SIZE = (0.35, 0.62, 0.32), (0.7, 0.35)
+
+    def _draw_map_in_scene(self, name: str, result: Any) -> None:
+        """The optimisation map as a panel behind the cell; a click on it pins an angle."""
+        img = _optimization_map(result, self.state.pins.get(name, {}))
+        (cx, cy, cz), (w, h) = self.MAP_CENTRE, self.MAP_SIZE
+        handle = self.server.scene.add_image(
+            "/opt_map",
+            img,
+            render_width=w,
+            render_height=h,
+            wxyz=(np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0),
+            position=(cx, cy, cz),
+        )
+        handle.on_click(self._guard(lambda event: self._on_map_click(event, name, result)))
+
+    def _on_map_click(self, event: Any, name: str, result: Any) -> None:
+        (cx, cy, cz), (w, h) = self.MAP_CENTRE, self.MAP_SIZE
+        o, d = np.asarray(event.ray_origin, dtype=np.float64), np.asarray(event.ray_direction, dtype=np.float64)
+        if abs(d[1]) < 1e-9:
+            return
+        p = o + (cy - o[1]) / d[1] * d
+        u, v = (p[0] - (cx - w / 2)) / w, (p[2] - (cz - h / 2)) / h
+        if not (0.0 <= u <= 1.0 and 0.0 <= v <= 1.0):
+            return
+        cols = _map_columns(len(result.angles_deg))
+        target = int(cols[min(len(cols) - 1, int(u * len(cols)))])
+        grid = np.asarray(result.grid_deg)
+        angle = float(grid[min(len(grid) - 1, int(v * len(grid)))])
+        self.state.pin_angle(name, target, angle)
+        self._on_optimize(None)
+        self._set_status(f"pinned the tool at {angle:+.0f} deg at target {target} of {name!r}; searched again")
+
+    def _on_place_base(self, event: Any) -> None:
+        name = self._selected()
+        before = self.state.reach(name)
+        x = tuple(v / 1e3 for v in self.base_x.value)
+        y = tuple(v / 1e3 for v in self.base_y.value)
+        result = self.state.place_base(name, x=x, y=y, yaw_deg=tuple(self.base_yaw_range.value))
+        heat = result.heat
+        z = float(self.state.project.robot().base[2, 3]) + 0.002
+        step = min(np.ptp(heat[:, 0]), np.ptp(heat[:, 1])) / max(1.0, np.sqrt(len(heat)) - 1.0) or 0.05
+        frac = heat[:, 2]
+        colors = np.stack([220 * (1 - frac) + 40 * frac, 60 * (1 - frac) + 190 * frac, 60 + 10 * frac], axis=1)
+        self.server.scene.add_mesh_trimesh("/base_heat", _floor_tiles(heat[:, :2], float(step) * 0.92, z, colors))
+        self.server.scene.add_frame(
+            "/base_best",
+            position=(result.x, result.y, z),
+            wxyz=_yaw_wxyz(result.yaw_deg),
+            axes_length=0.12,
+            axes_radius=0.004,
+        )
+        self.base_md.content = (
+            f"**{name}**: reachable {before.fraction * 100:.1f} % from here, **{result.report.fraction * 100:.1f} %** "
+            f"from x {result.x * 1e3:.0f} mm, y {result.y * 1e3:.0f} mm, yaw {result.yaw_deg:.1f} deg "
+            f"({result.evaluated} placements checked).  \nFloor map: the best reachable share over the yaws at each "
+            "point, red 0 % to green 100 %; the axes mark the best placement. *Move the robot there* applies it (undoable)."
+        )
+        self._set_status(
+            f"base placement for {name!r}: {before.fraction * 100:.1f} % -> {result.report.fraction * 100:.1f} %"
+        )
+
+    def _on_apply_base(self, event: Any) -> None:
+        self.state.apply_base()
+        base = np.asarray(self.state.doc.robot.base)
+        self._set_status(f"robot moved to x {base[0, 3] * 1e3:.0f} mm, y {base[1, 3] * 1e3:.0f} mm (undo to go back)")
 
     def _on_apply_rotation(self, event: Any) -> None:
         self.state.apply_rotation()
@@ -794,6 +918,7 @@ class Studio:
             if state.mode != "frame" and state._continues():
                 help_text += " The segment starts at the end of the selected path."
         self.mode_help.content = help_text
+        self._sync_robot_fields()
         name = state.selected_path
         if name is not None and self.auto_check.value and state.derived(name) is not None:
             state.reach(name)

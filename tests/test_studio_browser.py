@@ -407,3 +407,59 @@ def test_timing_panel_times_the_program_and_plays_it_in_real_time(page, studio):
     assert near <= 0.006  # the robot is between the targets it passes at that time
     time.sleep(1.0)
     screenshot(page, "09_timing.png")
+
+
+def test_base_placement_heat_map_and_a_pin_clicked_on_the_map(page, studio):
+    with studio.state.lock:
+        studio.state.select("seam")
+    before = np.asarray(studio.state.doc.robot.base).copy()
+    page.get_by_role("tab", name="Optimise").click()
+    page.get_by_role("button", name="Run base placement").click()
+    wait_for(lambda: "base placement for 'seam'" in studio.status_text, timeout=120, what="the base placement")
+    name, result = studio.state.base_search
+    assert name == "seam" and result.report.fraction == 1.0
+    assert len(result.heat) == 49 and np.all((result.heat[:, 2] >= 0) & (result.heat[:, 2] <= 1))
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/base_heat']", timeout=10000)
+    page.get_by_role("button", name="Move the robot there").click()
+    wait_for(lambda: "robot moved to" in studio.status_text, what="the robot to move")
+    np.testing.assert_allclose(studio.state.doc.robot.base, result.base, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(studio.base_xyz.value) / 1e3, result.base[:3, 3], atol=1e-6)
+    for c in studio.server.get_clients().values():  # from above
+        c.camera.position = (0.2, -1.0, 1.1)
+        c.camera.look_at = (0.1, 0.0, 0.0)
+    page.mouse.move(700, 880)
+    time.sleep(3.0)
+    screenshot(page, "10_base_placement.png")
+    import json as _json
+
+    hist = [np.asarray(_json.loads(h)["robot"]["base"])[:2, 3].tolist() for h in studio.state.history[-4:]]
+    with studio.state.lock:
+        studio.state.undo()
+    assert np.allclose(studio.state.doc.robot.base, before, atol=1e-12), (hist, result.base[:2, 3], result.yaw_deg)
+    # the optimisation map stands in the scene: a click on it pins the tool angle there
+    box = page.get_by_label("Step (deg)", exact=True)
+    box.fill("15")
+    box.press("Enter")
+    wait_for(lambda: float(studio.opt_step.value) == 15.0, what="the step field")
+    page.get_by_role("button", name="Run optimisation").click()
+    wait_for(lambda: "optimised 'seam'" in studio.status_text, timeout=120, what="the optimisation")
+    _, first = studio.state.optimization
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/opt_map']", timeout=10000)
+    grid = np.asarray(first.grid_deg)
+    target, j = 40, int(np.argmin(np.abs(grid - 90.0)))
+    (cx, cy, cz), (w, h) = studio.MAP_CENTRE, studio.MAP_SIZE
+    n = len(first.angles_deg)
+    point = (cx - w / 2 + (target + 0.5) / n * w, cy, cz - h / 2 + (j + 0.5) / len(grid) * h)
+    for c in studio.server.get_clients().values():
+        c.camera.position = (cx, cy - 0.5, cz)  # in front of the map, past the robot
+        c.camera.look_at = (cx, cy, cz)
+    time.sleep(2.0)
+    x, y = project_to_pixel(page, studio, "/test/map_click", point)
+    page.mouse.click(x, y)
+    wait_for(lambda: "pinned the tool at" in studio.status_text, timeout=120, what="the pin")
+    pins = studio.state.pins["seam"]
+    ((pinned_target, pinned_angle),) = pins.items()
+    assert abs(pinned_target - target) <= 1 and pinned_angle == grid[j]
+    _, again = studio.state.optimization
+    assert again.angles_deg[pinned_target] == pytest.approx(pinned_angle)
+    studio.state.pins.clear()

@@ -124,6 +124,10 @@ class StudioState:
         self.simulation: tuple[str, dict[str, Any]] | None = None
         self.optimization: tuple[str, Any] | None = None
         self.timing: tuple[str, Any] | None = None
+        self.pins: dict[str, dict[int, float]] = {}
+        """Tool angles [deg] pinned at targets, per path, for the rotation search."""
+        self.base_search: tuple[str, Any] | None = None
+        """The last base placement: (path name, :class:`cadpath.optimize.base.BaseResult`)."""
         """The last timing: (path name, :class:`cadpath.timing.CycleTime`)."""
         """The last tool-rotation search: (path, :class:`cadpath.optimize.RotationResult`)."""
         self._derived: dict[str, tuple[str, Derived]] = {}
@@ -757,10 +761,48 @@ class StudioState:
         authored = self.project.derive(doc).targets(name)
         robot, checker = self.robot()
         result = optimize_tool_rotation(
-            robot, authored, range_deg=range_deg, step_deg=step_deg, cell=checker, options=None
+            robot,
+            authored,
+            range_deg=range_deg,
+            step_deg=step_deg,
+            cell=checker,
+            options=None,
+            pinned=self.pins.get(name) or None,
         )
         self.optimization = (name, result)
         return result
+
+    def pin_angle(self, name: str, target: int, angle_deg: float) -> None:
+        """Fix the tool angle at a target for the next rotation searches of the path."""
+        n = len(self.project.targets(name))
+        if not 0 <= int(target) < n:
+            raise StudioError(f"path {name!r} has targets 0 to {n - 1}, got {target}")
+        if not (np.isfinite(angle_deg) and abs(angle_deg) <= 180.0):
+            raise StudioError(f"a pinned angle must be within +-180 deg, got {angle_deg!r}")
+        self.pins.setdefault(name, {})[int(target)] = float(angle_deg)
+
+    def place_base(self, name: str, *, x: Any, y: Any, yaw_deg: Any = (-180.0, 180.0)) -> Any:
+        """Search the robot's base placement (z up, at the current height) for a path over the
+        region ``x``, ``y`` [m] and ``yaw_deg``; the result is kept in :attr:`base_search` until
+        applied."""
+        from cadpath.errors import GeometryError
+        from cadpath.optimize import optimize_base
+
+        if self.derived(name) is None:
+            raise StudioError(f"path {name!r} has no targets")
+        robot, checker = self.robot()
+        try:
+            result = optimize_base(robot, self.project.targets(name), x=x, y=y, yaw_deg=yaw_deg, cell=checker)
+        except GeometryError as err:
+            raise StudioError(f"base placement refused: {err}") from err
+        self.base_search = (name, result)
+        return result
+
+    def apply_base(self) -> None:
+        """Move the robot to the last base placement's result (undoable)."""
+        if self.base_search is None:
+            raise StudioError("run the base placement first")
+        self.set_robot(base=self.base_search[1].base)
 
     def apply_rotation(self) -> None:
         """Store the last optimisation's angles in its path (undoable)."""
@@ -781,6 +823,9 @@ class StudioState:
             doc.robot.base = np.asarray(base, dtype=np.float64).tolist()
         if tcp is not None:
             doc.robot.tcp = np.asarray(tcp, dtype=np.float64).tolist()
+        same = doc.robot.model == self.doc.robot.model and np.allclose(doc.robot.base, self.doc.robot.base, atol=1e-8)
+        if same and np.allclose(doc.robot.tcp, self.doc.robot.tcp, atol=1e-8):
+            return  # nothing changes (a field showing the document's value again): no undo step
         try:
             self.commit(doc)
         except CadpathError as err:

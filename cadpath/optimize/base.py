@@ -27,6 +27,8 @@ class BaseResult:
     """:class:`~cadpath.reach.ReachReport` from that base (with collisions when asked)."""
     evaluated: int
     """How many base poses were checked."""
+    heat: FloatArray | None = None
+    """The coarse grid: ``[x, y, best reachable fraction over the yaws]`` per point, shape (G*G, 3)."""
 
 
 def _pose(x: float, y: float, z: float, yaw: float) -> FloatArray:
@@ -90,11 +92,13 @@ def optimize_base(
         return rep.fraction, min(margin, 10.0)
 
     cands = []
+    heat = []
     yaws = np.linspace(wr[0], wr[1], yaw_steps, endpoint=(wr[1] - wr[0]) < 359.999) if wr[1] > wr[0] else [wr[0]]
     for px in np.linspace(*xr, grid):
         for py in np.linspace(*yr, grid):
-            for yaw in yaws:
-                cands.append((score(px, py, yaw), float(px), float(py), float(yaw)))
+            here = [(score(px, py, yaw), float(px), float(py), float(yaw)) for yaw in yaws]
+            cands.extend(here)
+            heat.append([float(px), float(py), max(c[0][0] for c in here)])
     cands.sort(key=lambda c: c[0], reverse=True)
     best = cands[0]
     steps = [(xr[1] - xr[0]) / max(grid - 1, 1), (yr[1] - yr[0]) / max(grid - 1, 1), (wr[1] - wr[0]) / len(yaws)]
@@ -118,4 +122,4 @@ def optimize_base(
         checker = cell if isinstance(cell, CollisionChecker) and cell.robot is placed else None
         checker = checker or CollisionChecker(placed, cell.meshes if isinstance(cell, CollisionChecker) else cell)
     report = check_reachability(placed, targets, cell=checker, collisions=collisions)
-    return BaseResult(base, best[1], best[2], best[3], report, count)
+    return BaseResult(base, best[1], best[2], best[3], report, count, np.array(heat))
