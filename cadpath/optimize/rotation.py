@@ -235,7 +235,10 @@ def _viterbi(
     src = src % k
     angle_cost = (w.angle * np.abs(offsets) * step)[:, None, None, None, None]
     d_count = len(offsets)
-    qj = np.ascontiguousarray(np.moveaxis(q, -1, 0))  # (6, N, K, 8): joint-major
+    # joint-major (6, N, K, 8), each angle in [-pi, pi): the wrapped difference of two is then
+    # min(|a - b|, 2 pi - |a - b|), two cheap operations
+    qj = np.ascontiguousarray(np.moveaxis(q, -1, 0))
+    qj = (qj + np.pi) % _TWO_PI - np.pi
     total = np.where(valid[0], state_cost[0], np.inf)  # (K, 8)
     back_a = np.zeros((n, k, 8), dtype=np.int64)
     back_b = np.zeros((n, k, 8), dtype=np.int64)
@@ -250,7 +253,8 @@ def _viterbi(
             qa = qj[j, i - 1][src][:, :, groups]  # (D, K, 2, 4)
             qb = qj[j, i][:, groups]  # (K, 2, 4)
             diff = qb[None, :, :, None, :] - qa[..., None]  # (D, K, 2, 4 from, 4 to)
-            diff = np.abs(diff - _TWO_PI * np.round(diff * (1.0 / _TWO_PI)))
+            np.abs(diff, out=diff)
+            np.minimum(diff, _TWO_PI - diff, out=diff)
             cost = cost + w.joint * diff
             np.maximum(largest, diff, out=largest)
         cost[largest > jump] = np.inf
