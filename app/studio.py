@@ -125,6 +125,9 @@ class Studio:
         self.status_text = "Ready."
         self.q_path: np.ndarray | None = None
         self._playing: threading.Thread | None = None
+        self._base_from_fields: np.ndarray | None = None
+        """The base the Robot tab's fields last committed (a change they made is not synced back)."""
+        self._syncing = False
         self._stop_play = threading.Event()
         self.view = SceneView(self.server, state, self._guard(self._on_mesh_click))
         self.view.on_key_moved = self._on_key_moved
@@ -483,12 +486,17 @@ class Studio:
         self.refresh()
 
     def _sync_robot_fields(self) -> None:
-        """The Robot tab's base fields show the document's base (after undo, redo, an apply or an
-        edit from another tab); their update callbacks then find nothing to change."""
+        """The Robot tab's base fields show the document's base after a change that did not come
+        from them (undo, redo, an applied placement, a loaded project); their update callbacks then
+        find nothing to change. A change the fields made is left alone: a newer value typed
+        meanwhile must not be overwritten."""
         base = np.asarray(self.state.doc.robot.base, dtype=np.float64)
+        if self._base_from_fields is not None and np.allclose(base, self._base_from_fields, atol=1e-8):
+            return
         bx, by, bz = (round(float(v), 6) for v in base[:3, 3] * 1e3)
         xyz = (bx, by, bz)
         yaw = round(float(np.degrees(np.arctan2(base[1, 0], base[0, 0]))), 6)
+        self._base_from_fields = None  # the fields show a change from elsewhere now
         self._syncing = True  # the setters may run the fields' callbacks at once: not an edit
         try:
             if tuple(round(float(v), 6) for v in self.base_xyz.value) != xyz:
@@ -499,12 +507,13 @@ class Studio:
             self._syncing = False
 
     def _on_base(self, event: Any) -> None:
-        if getattr(self, "_syncing", False):
+        if self._syncing:
             return
         yaw = np.radians(float(self.base_yaw.value))
         base = np.eye(4)
         base[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
         base[:3, 3] = np.asarray(self.base_xyz.value, dtype=np.float64) / 1e3
+        self._base_from_fields = base
         self.state.set_robot(base=base)
 
     def _on_tcp(self, event: Any) -> None:
