@@ -655,26 +655,36 @@ class Studio:
     def _on_play(self, event: Any) -> None:
         if self.state.simulation is None:
             raise StudioError("run a simulation first")
+        fps = 15.0
+
+        def advance() -> bool:
+            run = self._replay_run()
+            speed = float(self.replay_speed.value.rstrip("x"))
+            k = int(self.replay_slider.value) + max(1, int(speed / (fps * run.settings.period)))
+            if k >= len(run.time):
+                return False
+            self.replay_slider.value = k  # type: ignore[misc]  # viser's slider setter is untyped
+            self._show_sample(k)
+            return True
+
+        self._toggle_playback(advance, fps, "cadpath-replay")
+
+    def _toggle_playback(self, advance: Callable[[], bool], fps: float, name: str) -> None:
+        """Play: call ``advance`` (under the state's lock) ``fps`` times a second until it returns
+        False; called again while playing, pause."""
         if self._playing is not None and self._playing.is_alive():
             self._stop_play.set()
             return
         self._stop_play = threading.Event()
 
         def loop() -> None:
-            fps = 15.0
             while not self._stop_play.is_set():
-                run = self._replay_run()
-                speed = float(self.replay_speed.value.rstrip("x"))
-                step = max(1, int(speed / (fps * run.settings.period)))
-                k = int(self.replay_slider.value) + step
-                if k >= len(run.time):
-                    break
                 with self.state.lock:
-                    self.replay_slider.value = k  # type: ignore[misc]  # viser's slider setter is untyped
-                    self._show_sample(k)
+                    if not advance():
+                        break
                 time.sleep(1.0 / fps)
 
-        self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-replay")
+        self._playing = threading.Thread(target=loop, daemon=True, name=name)
         self._playing.start()
 
     # -- timing and playback -----------------------------------------------------------------
@@ -731,30 +741,20 @@ class Studio:
     def _on_play_timing(self, event: Any) -> None:
         if self.state.timing is None:
             raise StudioError("time the program first ('Time the program')")
-        if self._playing is not None and self._playing.is_alive():
-            self._stop_play.set()
-            return
-        self._stop_play = threading.Event()
         duration = self.state.timing[1].path.duration
         start = 0.0 if float(self.timeline.value) >= duration - 1e-6 else float(self.timeline.value)
+        clock = [time.perf_counter(), start]  # wall time and program time at the last frame
 
-        def loop() -> None:
-            fps = 20.0
-            wall0, at0 = time.perf_counter(), start
-            while not self._stop_play.is_set():
-                rate = float(self.play_rate.value.rstrip("x"))
-                now = time.perf_counter()
-                at = min(duration, at0 + (now - wall0) * rate)  # real time, scaled
-                wall0, at0 = now, at
-                with self.state.lock:
-                    self.timeline.value = round(at, 2)  # type: ignore[misc]  # viser's slider setter is untyped
-                    self._show_time(at)
-                if at >= duration:
-                    break
-                time.sleep(1.0 / fps)
+        def advance() -> bool:
+            rate = float(self.play_rate.value.rstrip("x"))
+            now = time.perf_counter()
+            at = min(duration, clock[1] + (now - clock[0]) * rate)  # real time, scaled
+            clock[:] = [now, at]
+            self.timeline.value = round(at, 2)  # type: ignore[misc]  # viser's slider setter is untyped
+            self._show_time(at)
+            return at < duration
 
-        self._playing = threading.Thread(target=loop, daemon=True, name="cadpath-playback")
-        self._playing.start()
+        self._toggle_playback(advance, 20.0, "cadpath-playback")
 
     def _on_optimize(self, event: Any) -> None:
         name = self._selected()

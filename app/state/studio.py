@@ -86,6 +86,14 @@ class Derived:
     """Chord error at each target: the larger of the moves into and out of it [m], shape (N,)."""
 
 
+def _free_name(names: set[str], prefix: str) -> str:
+    """``prefix`` with the smallest number from 1 that makes a name not in ``names``."""
+    i = 1
+    while f"{prefix}{i}" in names:
+        i += 1
+    return f"{prefix}{i}"
+
+
 @dataclass
 class StudioState:
     """The studio document with history, picking and derived results."""
@@ -291,10 +299,7 @@ class StudioState:
     def new_path(self, name: str | None = None) -> str:
         names = set(self.path_names())
         if name is None:
-            i = 1
-            while f"path{i}" in names:
-                i += 1
-            name = f"path{i}"
+            name = _free_name(names, "path")
         if name in names:
             raise StudioError(f"a path named {name!r} exists already; choose another name")
         doc = self._edit()
@@ -467,13 +472,10 @@ class StudioState:
         except CadpathError as err:
             raise StudioError(f"frame refused: {err}") from err
         doc = self._edit()
-        names = {f.name for f in doc.frames}
-        i = 1
-        while f"wobj{i}" in names:
-            i += 1
-        doc.frames.append(FrameDoc(name=f"wobj{i}", points=[p.tolist() for p in pts]))
+        name = _free_name({f.name for f in doc.frames}, "wobj")
+        doc.frames.append(FrameDoc(name=name, points=[p.tolist() for p in pts]))
         self.commit(doc)
-        return f"frame wobj{i} added"
+        return f"frame {name} added"
 
     def _make_segment(self, picks: list[Pick]) -> str:
         if self.selected_path is None:
@@ -609,7 +611,7 @@ class StudioState:
         doc = self._edit()
         made = []
         for run in runs:
-            name = self._free_name(doc, f"face{face}_")
+            name = _free_name({p.name for p in doc.paths}, f"face{face}_")
             segments = [
                 self._edge_doc(part, e, choice, r) for e, r in zip(run, chain_directions(brep, run), strict=True)
             ]
@@ -621,14 +623,6 @@ class StudioState:
             raise StudioError(f"paths from face {face} refused: {err}") from err
         what = "round the boundary of" if self.edge_pick == "face boundary" else "along the concave edges of"
         return f"{', '.join(made)} {what} face {face} of {part!r}"
-
-    @staticmethod
-    def _free_name(doc: ProjectDoc, prefix: str) -> str:
-        names = {p.name for p in doc.paths}
-        i = 1
-        while f"{prefix}{i}" in names:
-            i += 1
-        return f"{prefix}{i}"
 
     # -- derived results ---------------------------------------------------------------------
 

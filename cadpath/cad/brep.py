@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -186,19 +187,16 @@ class BRepPart:
         """The edge nearest ``point`` (3,) [m] and its distance, or None when none is within ``within``."""
         p = np.asarray(point, dtype=np.float64)
         best: tuple[int, float] | None = None
-        for i, line in enumerate(self._lines):
+        for i, line in enumerate(self._pick_lines):
             d = float(np.min(_segment_distances(p[None], line[:-1], line[1:]))) if len(line) > 1 else np.inf
             if d <= within and (best is None or d < best[1]):
                 best = (i, d)
         return best
 
-    @property
-    def _lines(self) -> list[FloatArray]:
-        cached = self.__dict__.get("_lines_cache")
-        if cached is None:
-            cached = self.polylines(1e-4)
-            self.__dict__["_lines_cache"] = cached
-        return cached
+    @cached_property
+    def _pick_lines(self) -> list[FloatArray]:
+        """The edges as polylines within 0.1 mm, for picking (made once)."""
+        return self.polylines(1e-4)
 
 
 def _segment_distances(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
@@ -276,6 +274,7 @@ def read_step(path: str | Path, *, name: str | None = None) -> BRepPart:
 
 def part_from_shape(shape: Any, name: str) -> BRepPart:
     """A :class:`BRepPart` of an OpenCascade shape already in metres."""
+    from OCP.BRep import BRep_Tool
     from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
     from OCP.BRepGProp import BRepGProp
     from OCP.GCPnts import GCPnts_AbscissaPoint
@@ -297,8 +296,6 @@ def part_from_shape(shape: Any, name: str) -> BRepPart:
     edges = []
     for i in range(1, edge_map.Extent() + 1):
         e = TopoDS.Edge(edge_map.FindKey(i))
-        from OCP.BRep import BRep_Tool
-
         if BRep_Tool.Degenerated_s(e):
             faces: tuple[int, ...] = ()
             edges.append(Edge(i - 1, "other", 0.0, 0.0, 0.0, faces, _shape=e, _curve=None))

@@ -75,6 +75,15 @@ def approach_pose(first: FloatArray, distance: float) -> FloatArray:
     return _along_tool(first, distance)
 
 
+def approach_line(start: FloatArray, distance: float, step: float) -> FloatArray:
+    """Poses from ``start`` (excluded) back along its tool z by ``distance`` [m] (included), at
+    most ``step`` [m] apart, shape (M, 4, 4); none for a distance of 0."""
+    if distance <= 0:
+        return np.zeros((0, 4, 4))
+    n = max(1, math.ceil(distance / step))
+    return np.stack([approach_pose(start, distance * f) for f in np.linspace(0.0, 1.0, n + 1)[1:]])
+
+
 def _angles(span: ArcSpan, points: FloatArray) -> FloatArray:
     u = points[0] - span.centre
     v = points - span.centre

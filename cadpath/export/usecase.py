@@ -7,7 +7,6 @@ and the retract exactly as the program will move (in the calibrated frame), and 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +17,7 @@ from cadpath.checks import FloatArray
 from cadpath.export.calibration import Calibration, calibrate
 from cadpath.export.job import MAX_TCP_SPEED, ExportError, ExportJob
 from cadpath.export.krl import split_krl
-from cadpath.export.motion import ArcSpan, approach_pose
+from cadpath.export.motion import ArcSpan, approach_line
 from cadpath.export.names import Namer, ascii_identifier
 from cadpath.path.circle import circle_from_points
 from cadpath.path.frames import invert_pose
@@ -87,13 +86,9 @@ class ExportResult:
         return out
 
 
-def _line(start: FloatArray, distance: float, include_end: bool) -> FloatArray:
-    """Poses from ``start`` back along its tool z by ``distance`` (every APPROACH_CHECK_STEP)."""
-    if distance <= 0:
-        return np.zeros((0, 4, 4))
-    n = max(1, math.ceil(distance / APPROACH_CHECK_STEP))
-    fractions = np.linspace(0.0, 1.0, n + 1)[1:] if include_end else np.linspace(0.0, 1.0, n + 1)[1:-1]
-    return np.stack([approach_pose(start, distance * f) for f in fractions]) if len(fractions) else np.zeros((0, 4, 4))
+def _line(start: FloatArray, distance: float) -> FloatArray:
+    """Poses from ``start`` back along its tool z by ``distance``, every APPROACH_CHECK_STEP."""
+    return approach_line(start, distance, APPROACH_CHECK_STEP)
 
 
 def _arcs(project: Any, name: str, segment: np.ndarray, T_frame_world: FloatArray) -> tuple[ArcSpan, ...]:
@@ -196,9 +191,9 @@ def export_path(
         T_ctrl_frame = cal.frame
         notes.append(f"work frame calibrated from taught points: {cal.report()}")
     executed_path = T_world_ctrl @ T_ctrl_frame @ poses
-    approach_line = _line(executed_path[0], options.approach, include_end=True)[::-1]
-    retract_line = _line(executed_path[-1], options.approach, include_end=True)
-    executed = np.concatenate([approach_line, executed_path, retract_line])
+    approach_poses = _line(executed_path[0], options.approach)[::-1]
+    retract_poses = _line(executed_path[-1], options.approach)
+    executed = np.concatenate([approach_poses, executed_path, retract_poses])
     if check is None:
         from cadpath.reach import CollisionChecker, check_reachability
 
@@ -216,14 +211,12 @@ def export_path(
         report = check(executed, False)
         in_cad = T_world_frame @ poses
         cad_report = check(
-            np.concatenate(
-                [_line(in_cad[0], options.approach, True)[::-1], in_cad, _line(in_cad[-1], options.approach, True)]
-            ),
+            np.concatenate([_line(in_cad[0], options.approach)[::-1], in_cad, _line(in_cad[-1], options.approach)]),
             True,
         )
         report = _merge(report, cad_report)
         notes.append("checked as executed in the calibrated frame; collisions with the cell checked in the CAD frame")
-    n_app, n = len(approach_line), len(poses)
+    n_app, n = len(approach_poses), len(poses)
     bad = [int(i) for i in np.flatnonzero(~report.ok[n_app : n_app + n])]
     bad_app = not bool(report.ok[:n_app].all())
     bad_ret = not bool(report.ok[n_app + n :].all())

@@ -117,14 +117,13 @@ class Project:
         if name in self._breps:
             return self._breps[name]
         from cadpath.cad import CadError, read_step
-        from cadpath.cell.meshes import STEP_FORMATS
 
         parts = {c.name: c for c in self.doc.cell}
         if name not in parts:
             raise ProjectError(f"no cell part named {name!r}; parts: {', '.join(parts) or 'none'}")
         file = resolve_mesh(self.folder, parts[name].mesh)
-        if file.suffix.lower() not in STEP_FORMATS:
-            steps = [n for n, c in parts.items() if FilePath(c.mesh).suffix.lower() in STEP_FORMATS]
+        steps = self.step_parts()
+        if name not in steps:
             raise ProjectError(
                 f"cell part {name!r} is a mesh ({file.name}), not a STEP part; its edges are not exact. "
                 f"STEP parts: {', '.join(steps) or 'none'}"

@@ -328,8 +328,7 @@ class CollisionChecker:
         """
         if len(q) == 0:
             return np.zeros(0, dtype=bool)
-        every = np.ones((len(q), len(self._pairs)), dtype=bool)
-        active = self._active_pairs(q) if self.broad_phase else every
+        active = self._active_pairs(q) if self.broad_phase else np.ones((len(q), len(self._pairs)), bool)
         out = np.zeros(len(q), dtype=bool)
         # group the configurations by their set of pairs, a row of bits as one opaque key
         packed = np.ascontiguousarray(np.packbits(active, axis=1))

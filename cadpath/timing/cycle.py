@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from cadpath.checks import FloatArray
-from cadpath.timing.limits import default_limits
 from cadpath.timing.plan import Timing, TimingError, plan_timing
 
 #: Spacing of the targets that stand for the approach and retract lines [m].
@@ -53,31 +52,23 @@ class CycleTime:
         return "\n".join(lines)
 
 
-def _line_targets(start: FloatArray, end: FloatArray) -> Any:
-    from cadpath.path.targets import Targets
-
-    length = float(np.linalg.norm(end[:3, 3] - start[:3, 3]))
-    n = max(2, int(np.ceil(length / LINE_STEP)) + 1)
-    f = np.linspace(0.0, 1.0, n)
-    poses = np.repeat(start[None], n, axis=0)
-    poses[:, :3, 3] = start[:3, 3] + f[:, None] * (end[:3, 3] - start[:3, 3])
-    return Targets(poses, f * length, np.zeros(n, dtype=np.int64))
-
-
 def _line(
-    robot: Any, start: FloatArray, end: FloatArray, q_at_start: FloatArray, **kw: Any
+    robot: Any, start: FloatArray, distance: float, q_at_start: FloatArray, **kw: Any
 ) -> tuple[float, FloatArray]:
-    """Time of a straight move from pose ``start`` to ``end`` whose joints start at ``q_at_start``,
-    and the joints at its end."""
+    """Time of the straight move from pose ``start`` back along its tool axis by ``distance``
+    (the approach timed backwards takes as long), whose joints start at ``q_at_start``, and the
+    joints at its end."""
+    from cadpath.export.motion import approach_line
+    from cadpath.path.targets import Targets
     from cadpath.reach import check_reachability
 
-    line = _line_targets(start, end)
+    poses = np.concatenate([start[None], approach_line(start, distance, LINE_STEP)])
+    s = np.linalg.norm(poses[:, :3, 3] - start[:3, 3], axis=1)
+    line = Targets(poses, s, np.zeros(len(poses), dtype=np.int64))
     report = check_reachability(robot, line, q_start=q_at_start, collisions=False)
     if not report.ok.all():
         k = int(report.failing[0])
-        raise TimingError(
-            f"the approach or retract line is not reachable at {k * LINE_STEP * 1e3:.0f} mm ({report.reason[k]})"
-        )
+        raise TimingError(f"the approach or retract line is not reachable at {s[k] * 1e3:.0f} mm ({report.reason[k]})")
     timing = plan_timing(robot, line, report=report, **kw)
     return timing.duration, np.asarray(report.q[-1])
 
@@ -104,30 +95,33 @@ def cycle_time(
             moves (the program starts at the approach point).
         Others: as for :func:`cadpath.timing.plan.plan_timing`.
     """
-    vel_default, acc_default = default_limits(robot)
-    vmax = vel_default if joint_velocity_limits is None else np.asarray(joint_velocity_limits, dtype=np.float64)
-    amax = acc_default if joint_acceleration_limits is None else np.asarray(joint_acceleration_limits, dtype=np.float64)
+    if not (np.isfinite(approach) and 0.0 <= approach <= 1.0):
+        raise TimingError(f"approach must be between 0 and 1000 mm, got {approach * 1e3!r} mm")
+    path = plan_timing(
+        robot,
+        targets,
+        speed=speed,
+        accel=accel,
+        report=report,
+        q_start=q_start,
+        force=force,
+        joint_velocity_limits=joint_velocity_limits,
+        joint_acceleration_limits=joint_acceleration_limits,
+    )
+    vmax, amax = path.joint_velocity_limits, path.joint_acceleration_limits  # checked, or the defaults
     kw: dict[str, Any] = {
         "speed": speed,
         "accel": accel,
         "joint_velocity_limits": vmax,
         "joint_acceleration_limits": amax,
     }
-    path = plan_timing(robot, targets, report=report, q_start=q_start, force=force, **kw)
-    if not (np.isfinite(approach) and 0.0 <= approach <= 1.0):
-        raise TimingError(f"approach must be between 0 and 1000 mm, got {approach * 1e3!r} mm")
     poses = np.asarray(targets.poses)
     parts: list[tuple[str, float]] = []
-    q_first, q_last = path.q[0], path.q[-1]
-    q_in, q_out = q_first, q_last
+    q_in, q_out = path.q[0], path.q[-1]
     t_in = t_out = 0.0
     if approach > 0:
-        first, last = poses[0].copy(), poses[-1].copy()
-        above_first, above_last = first.copy(), last.copy()
-        above_first[:3, 3] -= approach * first[:3, 2]
-        above_last[:3, 3] -= approach * last[:3, 2]
-        t_in, q_in = _line(robot, first, above_first, q_first, **kw)  # timed backwards: the same time
-        t_out, q_out = _line(robot, last, above_last, q_last, **kw)
+        t_in, q_in = _line(robot, poses[0], approach, q_in, **kw)
+        t_out, q_out = _line(robot, poses[-1], approach, q_out, **kw)
     if home is not None:
         home = np.asarray(home, dtype=np.float64)
         if home.shape != (6,) or not np.all(np.isfinite(home)):

@@ -27,8 +27,6 @@ from cadpath.timing.limits import default_limits
 
 #: Longest grid step of the time parameterisation [m].
 MAX_GRID_STEP = 0.005
-#: A limit counts as the one that holds the speed back from this fraction of it up.
-ACTIVE = 0.98
 
 
 class TimingError(CadpathError, ValueError):
@@ -219,7 +217,6 @@ def plan_timing(
     )
     names = [f"joint {j + 1} velocity" for j in range(6)] + [f"joint {j + 1} acceleration" for j in range(6)]
     names += ["tcp speed", "tcp acceleration"]
-    # the joint rows are refined: a joint only limits where it is at its limit
     limiting = tuple(names[int(k)] for k in np.argmax(ratios, axis=1))
     # back onto every target (repeated ones take the time of the first)
     idx = np.cumsum(keep) - 1
@@ -248,4 +245,4 @@ def trapezoid_estimate(length: float, speed: float, accel: float) -> float:
     return float(2.0 * np.sqrt(length / accel))
 
 
-__all__ = ["ACTIVE", "Timing", "TimingError", "plan_timing", "trapezoid_estimate"]
+__all__ = ["Timing", "TimingError", "plan_timing", "trapezoid_estimate"]
