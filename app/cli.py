@@ -5,17 +5,17 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 
 from cadpath.cli import build_parser, run
+from cadpath.demo import demo_project
 
-DEMO_PROJECT = Path(__file__).resolve().parents[1] / "assets" / "demo" / "project.json"
+__all__ = ["demo_project", "main", "parser"]
 
 
 def _cmd_studio(args: argparse.Namespace) -> int:
     from app.studio import run_studio
 
-    run_studio(args.project or DEMO_PROJECT, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin))
+    run_studio(args.project, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin))
     return 0
 
 
@@ -31,8 +31,14 @@ def _port(text: str) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p, sub = build_parser(return_subparsers=True)
-    studio = sub.add_parser("studio", help="open the browser studio on a project (the demo project by default)")
-    studio.add_argument("project", nargs="?", help="project JSON file (default: the bundled demo)")
+    studio = sub.add_parser(
+        "studio", help="open the browser studio on a project (a copy of the bundled demo by default)"
+    )
+    studio.add_argument(
+        "project",
+        nargs="?",
+        help="project JSON file (default: a copy of the bundled demo, saved into the working folder)",
+    )
     studio.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
     studio.add_argument("--port", type=_port, default=8080, help="port (1-65535, default 8080)")
     studio.add_argument(

@@ -894,8 +894,8 @@ class Studio:
 
     def _on_upload_mesh(self, event: Any) -> None:
         up = self.upload_mesh.value
-        part = self.state.add_mesh(up.name, up.content, self.mesh_units.value)
-        self._set_status(f"added {up.name} to the cell as {part!r}")
+        part, warning = self.state.add_mesh(up.name, up.content, self.mesh_units.value)
+        self._set_status(f"added {up.name} to the cell as {part!r}" + (f"; warning: {warning}" if warning else ""))
 
     # -- refresh -----------------------------------------------------------------------------
 

@@ -14,10 +14,9 @@ from numpy.typing import NDArray
 
 from cadpath import tolerances as tol
 from cadpath.errors import GeometryError
+from cadpath.options import SPACINGS  # re-exported
 
 FloatArray = NDArray[np.float64]
-
-SPACINGS = ("paper", "uniform")
 
 
 def _show(value: Any) -> str:

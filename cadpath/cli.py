@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from cadpath.errors import CadpathError
+from cadpath.options import CONTROLLERS, ROTATIONS, RULE_BASES, SPACINGS, TABLE_UNITS
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -231,7 +232,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from cadpath.control.contact import CONTROLLERS, ContactSettings, Gains, metrics_table, simulate, tune
+    from cadpath.control.contact import ContactSettings, Gains, metrics_table, simulate, tune
     from cadpath.project import write_atomic
 
     project = _open(args.project)
@@ -309,7 +310,7 @@ def build_parser(return_subparsers: bool = False) -> Any:
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="discretize the bundled demo path and print its summary")
     demo.add_argument("--step-mm", type=float, default=5.0, help="distance between targets [mm] (default 5)")
-    demo.add_argument("--spacing", choices=["paper", "uniform"], default="paper")
+    demo.add_argument("--spacing", choices=SPACINGS, default="paper")
     demo.set_defaults(func=_cmd_demo)
 
     disc = sub.add_parser("discretize", help="discretize a project's paths; summary table, targets as CSV")
@@ -351,8 +352,8 @@ def build_parser(return_subparsers: bool = False) -> Any:
     exp.add_argument("--frame", help="work frame (default: the path's)")
     exp.add_argument("--speed-mm-s", type=float, default=50.0, help="TCP speed [mm/s] (default 50)")
     exp.add_argument("--blend-mm", type=float, default=2.0, help="blend / zone radius [mm] (default 2)")
-    exp.add_argument("--units", choices=["m", "mm"], default="mm", help="table units (csv, json)")
-    exp.add_argument("--rotation", choices=["quaternion", "euler_zyx", "euler_xyz", "rotvec"], default="quaternion")
+    exp.add_argument("--units", choices=TABLE_UNITS, default="mm", help="table units (csv, json)")
+    exp.add_argument("--rotation", choices=ROTATIONS, default="quaternion")
     exp.add_argument(
         "--taught",
         help="the frame's three points as taught on the robot, 'x,y,z;x,y,z;x,y,z' [mm, the controller's base frame]",
@@ -382,10 +383,8 @@ def build_parser(return_subparsers: bool = False) -> Any:
     sim = sub.add_parser("simulate", help="simulate a force-controlled contact run along a path (every controller)")
     sim.add_argument("project", help="project JSON file")
     sim.add_argument("--path", help="the path (default: the first)")
-    sim.add_argument(
-        "--controller", choices=["none", "pi", "fuzzy-pi"], default="fuzzy-pi", help="the run written with -o"
-    )
-    sim.add_argument("--rules", choices=["paper", "macvicar-whelan"], help="Fuzzy-PI rule base (default paper)")
+    sim.add_argument("--controller", choices=CONTROLLERS, default="fuzzy-pi", help="the run written with -o")
+    sim.add_argument("--rules", choices=RULE_BASES, help="Fuzzy-PI rule base (default paper)")
     sim.add_argument("--force", type=float, default=10.0, help="force set-point [N]")
     sim.add_argument("--tolerance", type=float, default=3.0, help="force band half-width [N]")
     sim.add_argument("--stiffness-n-mm", type=float, default=50.0, help="contact stiffness [N/mm]")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path as FilePath
+
 import numpy as np
 
 from cadpath.path.segments import TOOL_DOWN, ArcSegment, LinearSegment, NagataSegment
@@ -49,3 +51,17 @@ def demo_path(step: float = 0.005, spacing: str = "paper") -> Path:
         ],
         name="demo seam",
     )
+
+
+def demo_project() -> FilePath:
+    """The bundled demo cell's project file: package data in an installed cadpath, else the
+    source tree's ``assets/demo``. Open it as a copy; it is not for saving over."""
+    from importlib import resources
+
+    try:
+        packaged = FilePath(str(resources.files("cadpath.assets") / "demo" / "project.json"))
+    except ModuleNotFoundError:
+        packaged = None
+    if packaged is not None and packaged.is_file():
+        return packaged
+    return FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json"

@@ -19,6 +19,7 @@ from websockets.sync.client import connect
 
 from app.state import StudioState
 from app.studio import Studio
+from cadpath.project import read_project
 
 from .test_studio_browser import free_port, wait_for
 
@@ -131,7 +132,7 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
     _wait_idle(studio)
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
     assert studio.internal_errors == []
-    assert studio.state.project_json() == Path(studio.state.recovery_path).read_text()  # autosaved as shown
+    assert read_project(studio.state.recovery_path) == studio.state.doc  # autosaved as shown
     a.close()
     b.close()
 

@@ -46,9 +46,10 @@ def test_frame_mode_refuses_collinear_points(state):
     up = np.array([0.0, 0.0, 1.0])
     state.pick(Pick(np.array([0.32, 0.0, 0.05]), up, "workpiece"))
     state.pick(Pick(np.array([0.42, 0.0, 0.05]), up, "workpiece"))
-    with pytest.raises(StudioError, match=r"frame refused: C .* lies on the x axis"):
+    with pytest.raises(StudioError, match=r"point 3 is 0\.00 deg from the line through the first two points: no frame"):
         state.pick(Pick(np.array([0.52, 0.0, 0.05]), up, "workpiece"))
-    assert state.project_json() == before and state.pending == []
+    # the refused pick is dropped at once; the two good ones stay for another third point
+    assert state.project_json() == before and len(state.pending) == 2 and state.picks_needed() == 1
 
 
 def test_build_every_kind_in_a_new_path(state):
@@ -102,16 +103,16 @@ def test_click_on_nothing_and_bad_segment(state):
     before = state.project_json()
     state.pick_ray(*above(0.33, 0.0))
     state.pick_ray(*above(0.34, 0.0))
-    with pytest.raises(StudioError, match="Circular segment refused"):
-        state.pick_ray(*above(0.33, 0.0))  # back on the first point: no circle
-    assert state.project_json() == before and state.pending == []
+    with pytest.raises(StudioError, match=r"point 3 is 0\.000 mm from point 1; picks must be at least 0\.1 mm apart"):
+        state.pick_ray(*above(0.33, 0.0))  # back on the first point: refused when clicked
+    assert state.project_json() == before and len(state.pending) == 2
 
 
 def test_step_is_validated_and_applies_live(state):
     n0 = state.stats("seam")["targets"]
     state.set_segment_options(step=0.0025)
     assert state.stats("seam")["targets"] > 1.8 * n0
-    with pytest.raises(StudioError, match="step must be between 0 and 10 m"):
+    with pytest.raises(StudioError, match="step k must be more than 0 and at most 10000 mm, got -1000 mm"):
         state.set_segment_options(step=-1.0)
 
 
@@ -159,10 +160,15 @@ def test_mesh_upload_checks(state, tmp_path):
     box.apply_translation([800, 0, 50])
     path = tmp_path / "box.stl"
     box.export(path)
-    part = state.add_mesh("box.stl", path.read_bytes(), "mm")
-    assert part == "box"
+    part, warning = state.add_mesh("box.stl", path.read_bytes(), "mm")
+    assert part == "box" and warning == ""
     hit = state.project.cell().pick([0.8, 0.0, 1.0], [0, 0, -1])
     assert hit.part == "box" and hit.point[2] == pytest.approx(0.1)
+    # the same millimetre file taken as metres is 100 m across: added, with a warning naming mm
+    part, warning = state.add_mesh("box.stl", path.read_bytes(), "m")
+    assert part == "box_2" and warning.startswith("this part is 100.0 m across in m; did you mean mm?")
+    assert state.set_part_units("box_2", "mm") == "" and state.doc.cell[-1].units == "mm"
+    assert state.undo() == "units of box_2" and state.doc.cell[-1].units == "m"
 
 
 def test_load_json_refuses_bad_documents(state):
@@ -298,7 +304,7 @@ def test_process_angles_and_tolerance_apply_to_the_selected_path(state):
     assert all(s.lead_deg == 10.0 and s.tool_x == "tangent" for s in state._path(state.doc, "seam").segments)
     state.set_segment_options(tolerance=0.00002)
     assert state.derived("seam").targets.chord_error.max() <= 0.00002 * (1 + 1e-9)
-    with pytest.raises(StudioError, match="lead_deg must be within"):
+    with pytest.raises(StudioError, match=r"lead must be within \+-90 deg, got 120"):
         state.set_segment_options(process={"lead_deg": 120.0})
 
 
@@ -377,3 +383,110 @@ def test_projection_is_set_per_segment_from_the_build_options(state):
     assert np.max(np.linalg.norm(cell.closest(d.targets.positions)[0] - d.targets.positions, axis=1)) <= 1e-6
     with pytest.raises(StudioError, match="projection must be one of none, axis, closest"):
         state.set_segment_options(projection="down")
+
+
+def test_an_edit_of_one_path_derives_only_that_path(state):
+    other = state.new_path("other")
+    state.set_mode("linear")
+    state.pick_ray(*above(0.33, 0.04))
+    state.pick_ray(*above(0.36, 0.04))
+    state.select("seam")
+    seam, kept = state.derived("seam"), state.derived(other)
+    count = state.derive_count
+    state.set_segment_options(step=0.003)  # the selected path only
+    assert state.derive_count == count + 1 and state.derived(other) is kept and state.derived("seam") is not seam
+    shared = next(p for p in state.doc.paths if p.name == other)
+    assert any(p is shared for _, doc in state.history[-1:] for p in doc.paths)  # versions share it
+    state.rename_path(other, "renamed")  # a name is not content: nothing is derived again
+    assert state.derive_count == count + 1 and state.derived("renamed") is kept
+    assert state.undo() == "rename path other to renamed"
+    assert state.undo() == "step k of seam"
+    assert state.derived("seam") is seam and state.derive_count == count + 1  # undo finds the results
+
+
+def test_station_edits_are_labelled_and_undoable(state):
+    state.set_mode("frame")
+    for xy in ((0.32, -0.05), (0.45, -0.05), (0.32, 0.08)):
+        state.pick_ray(*above(*xy))
+    frame = state.doc.frames[-1].name
+    state.set_path_frame("seam", frame)
+    assert state.undo_label() == "frame of seam"
+    state.rename_frame(frame, "fixture_frame")
+    assert state._path(state.doc, "seam").frame == "fixture_frame"
+    assert state.delete_frame("fixture_frame") == ["seam"] and state._path(state.doc, "seam").frame is None
+    state.undo()
+    assert state._path(state.doc, "seam").frame == "fixture_frame"
+    with pytest.raises(StudioError, match="no frame named 'nope'"):
+        state.set_path_frame("seam", "nope")
+    # duplicate, reverse, order
+    copy = state.duplicate_path("seam")
+    assert state.path_names()[:2] == ["seam", copy]
+    before = state.derived(copy).targets.positions
+    state.reverse_path(copy)
+    after = state.derived(copy).targets.positions
+    np.testing.assert_allclose(after[0], before[-1], atol=1e-12)
+    np.testing.assert_allclose(after[-1], before[0], atol=1e-12)
+    assert len(after) == len(before)
+    state.move_path(copy, -1)
+    assert state.path_names()[0] == copy and state.undo_label() == f"move path {copy} up"
+    with pytest.raises(StudioError, match="already first"):
+        state.move_path(copy, -1)
+    # parts: move, hide, rename, delete (undo brings it back)
+    pose = np.eye(4)
+    pose[:3, 3] = [0.3, 0.0, -0.05]
+    state.set_part_pose("table", pose)
+    np.testing.assert_allclose(state.project.part_pose("table"), pose)
+    state.set_part_visible("table", False)
+    assert "table" in state.hidden
+    state.rename_part("table", "bench")
+    assert "bench" in state.hidden and next(c.name for c in state.doc.cell) == "bench"
+    state.delete_part("bench")
+    assert "bench" not in {c.name for c in state.doc.cell}
+    assert state.undo() == "delete part bench" and "bench" in {c.name for c in state.doc.cell}
+    with pytest.raises(StudioError, match="carries the edges of path"):
+        state.delete_part("plate")
+
+
+def test_frame_from_nearly_collinear_points_is_accepted_with_a_warning(state):
+    state.set_mode("frame")
+    state.pick_ray(*above(0.32, 0.0))
+    state.pick_ray(*above(0.42, 0.0))
+    message = state.pick_ray(*above(0.52, 0.0193))  # about 10 deg off the x axis
+    a, b, c = np.asarray(state.doc.frames[-1].points)
+    u, v = b - a, c - a
+    angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v))  # closed form
+    assert 5 < angle < 15 and "frame wobj" in message
+    assert f"only {angle:.1f} deg from a line (under 20 deg)" in message
+
+
+def test_picks_belong_to_the_tab_that_makes_them(state):
+    state.new_path("tabs")
+    state.set_mode("linear")
+    state.pick_ray(*above(0.33, 0.04), owner="tab1")
+    state.pick_ray(*above(0.35, 0.06), owner="tab2")
+    assert state.picks_needed("tab1") == 1 and state.picks_needed("tab2") == 1
+    assert "added" in state.pick_ray(*above(0.36, 0.04), owner="tab1")
+    seg = state._path(state.doc, "tabs").segments[0]
+    assert seg.points[0][0] == pytest.approx(0.33, abs=1e-9) and seg.points[1][0] == pytest.approx(0.36, abs=1e-9)
+
+
+def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(tmp_path):
+    from app.cli import demo_project
+
+    source = demo_project()
+    before = source.read_bytes()
+    work = tmp_path / "work"
+    work.mkdir()
+    state = StudioState.open_copy(source, work)
+    state.new_path("mine")
+    with pytest.raises(StudioError, match=r"no file of its own yet: type a file name and use Save as \(it goes into"):
+        state.save()
+    saved = state.save("cell.json")
+    assert saved == work / "cell.json" and source.read_bytes() == before
+    assert read_project(saved) == state.doc and (work / "meshes" / "plate.step").is_file()
+    reopened = StudioState.open(saved)
+    assert "mine" in reopened.path_names() and len(reopened.project.cell().parts) == len(state.doc.cell)
+    saved.chmod(0o640)
+    state.new_path("more")
+    state.save()
+    assert saved.stat().st_mode & 0o777 == 0o640  # saving keeps the file's mode

@@ -5,14 +5,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from cadpath.path.kinds import KINDS
+
 COLOR_MODES = ("segment kind", "chord error", "target distance", "reachability")
 
-KIND_COLORS = {
-    "linear": (40, 120, 255),
-    "arc": (255, 150, 20),
-    "nagata": (170, 60, 220),
-    "nagata (normals)": (20, 180, 160),
-}
+KIND_COLORS = {k.mode: k.color for k in KINDS}
+"""Colour of each build mode's segments (:data:`cadpath.path.kinds.KINDS`)."""
 
 REASON_COLORS = {
     "ok": (40, 190, 70),

@@ -8,10 +8,12 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from cadpath import options
 from cadpath.errors import CadpathError
 
 #: Length units a mesh file may be in, and their size in metres.
-UNITS: dict[str, float] = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "in": 0.0254}
+UNITS: dict[str, float] = dict(zip(options.UNITS, (1.0, 1e-3, 1e-2, 0.0254), strict=True))
+"""Metres per unit, for each of :data:`cadpath.options.UNITS`."""
 
 #: File endings trimesh loads directly.
 MESH_FORMATS = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")

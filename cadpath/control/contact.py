@@ -22,8 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cadpath.control.fuzzy import PI, ControlError, FuzzyPI
-
-CONTROLLERS = ("none", "pi", "fuzzy-pi")
+from cadpath.options import CONTROLLERS  # re-exported
 
 
 @dataclass(frozen=True)

@@ -26,13 +26,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cadpath.errors import CadpathError
+from cadpath.options import RULE_BASES
 
 LABELS = ("NL", "NM", "NS", "ZR", "PS", "PM", "PL")
 CENTRES = np.linspace(-1.0, 1.0, 7)
 _H = 1.0 / 3.0
 _THIRD = 1.0 / 3.0
 _SIXTH = 1.0 / 6.0
-RULE_FILES = {"paper": "rule_base_paper_table3.csv", "macvicar-whelan": "rule_base_macvicar_whelan.csv"}
+RULE_FILES = dict(zip(RULE_BASES, ("rule_base_paper_table3.csv", "rule_base_macvicar_whelan.csv"), strict=True))
 METHODS = ("max-min", "sum-product")
 
 

@@ -14,8 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from cadpath.checks import FloatArray
-
-ROTATIONS = ("quaternion", "euler_zyx", "euler_xyz", "rotvec")
+from cadpath.options import ROTATIONS  # re-exported
 
 
 def quaternions(rot: FloatArray) -> FloatArray:

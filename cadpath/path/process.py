@@ -22,8 +22,7 @@ import numpy as np
 
 from cadpath.checks import FloatArray
 from cadpath.errors import GeometryError
-
-TOOL_X_MODES = ("keys", "tangent")
+from cadpath.options import TOOL_X_MODES  # re-exported
 
 
 def travel_directions(positions: FloatArray) -> FloatArray:

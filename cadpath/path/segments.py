@@ -15,6 +15,7 @@ import numpy as np
 
 from cadpath.checks import FloatArray, as_array, as_unit_vector, check_spacing, check_step, check_tolerance
 from cadpath.errors import GeometryError
+from cadpath.options import TOOL_X_MODES
 from cadpath.path.arc import arc_positions, sagitta
 from cadpath.path.linear import linear_positions
 from cadpath.path.nagata import nagata_positions, normals_positions
@@ -89,7 +90,7 @@ class Segment:
         object.__setattr__(self, "spacing", check_spacing(self.spacing))
         object.__setattr__(self, "tolerance", check_tolerance(self.tolerance))
         object.__setattr__(self, "angle_tolerance", check_tolerance(self.angle_tolerance, "angle_tolerance"))
-        if self.tool_x not in ("keys", "tangent"):
+        if self.tool_x not in TOOL_X_MODES:
             raise GeometryError(f"tool_x must be 'keys' or 'tangent', got {self.tool_x!r}")
         for name, limit in (("lead", np.pi / 2), ("tilt", np.pi / 2), ("spin", np.pi)):
             value = getattr(self, name)

@@ -14,6 +14,8 @@ from typing import Annotated, Final, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from cadpath.options import Model, Orientation, Projection, Spacing, ToolX, Units
+
 FORMAT: Final = "cadpath-project"
 VERSION: Final = 3
 
@@ -57,7 +59,7 @@ class CellPartDoc(_Model):
 
     name: Name
     mesh: str = Field(min_length=1, description="mesh file, relative to the project file")
-    units: Literal["m", "mm", "cm", "in"] = "m"
+    units: Units = "m"
     pose: Matrix4 = Field(default_factory=_identity, description="T_world_part")
     color: Annotated[list[int], Field(min_length=3, max_length=3)] | None = None
 
@@ -83,7 +85,7 @@ class FrameDoc(_Model):
 class RobotDoc(_Model):
     """The robot model and its placement."""
 
-    model: Literal["ur3", "ur5", "ur10"] = "ur5"
+    model: Model = "ur5"
     base: Matrix4 = Field(default_factory=_identity, description="T_world_base")
     tcp: Matrix4 = Field(default_factory=_identity, description="T_flange_tool")
 
@@ -99,18 +101,18 @@ class SegmentDoc(_Model):
     )
     normals: Annotated[list[Vec3], Field(min_length=2, max_length=2)] | None = None
     step: float = Field(default=0.005, gt=0.0, le=10.0, description="k [m]")
-    spacing: Literal["paper", "uniform"] = "paper"
+    spacing: Spacing = "paper"
     orientations: Annotated[list[Quat], Field(min_length=1, max_length=3)] | None = None
-    orientation: Literal["slerp", "surface"] = "slerp"
+    orientation: Orientation = "slerp"
     tolerance: float | None = Field(default=None, gt=0.0, le=1.0, description="largest chord error [m]")
     angle_tolerance_deg: float | None = Field(
         default=None, gt=0.0, le=180.0, description="largest tool turn between neighbouring targets [deg]"
     )
-    tool_x: Literal["keys", "tangent"] = "keys"
+    tool_x: ToolX = "keys"
     lead_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="lean within the plane of travel [deg]")
     tilt_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="sideways lean [deg]")
     spin_deg: float = Field(default=0.0, ge=-180.0, le=180.0, description="turn about the tool axis [deg]")
-    projection: Literal["none", "axis", "closest"] = Field(
+    projection: Projection = Field(
         default="none",
         description="targets moved onto the cell's surface: along the tool axis, or to the closest point; "
         "the tool axis then follows the surface normal there",

@@ -1,0 +1,227 @@
+"""The analyses run on the document: timing, tool-rotation and base optimisation, the
+force-control simulation and the export; each keeps its last result for the panels."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from app.state.document import StudioError
+from cadpath.checks import FloatArray
+from cadpath.options import CONTROLLERS
+from cadpath.project import Project, ProjectDoc
+from cadpath.project.schema import PathDoc
+
+
+class Analysis:
+    """The analysis part of the studio state."""
+
+    project: Project
+    config: dict[str, int]
+    approach: float
+
+    if TYPE_CHECKING:  # provided by the other parts of the state
+
+        def _notify(self) -> None: ...
+        def edit(self, *paths: str) -> ProjectDoc: ...
+        def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None: ...
+        def derived(self, name: str) -> Any: ...
+        def reach(self, name: str, *, compute: bool = True) -> Any: ...
+        def robot(self) -> tuple[Any, Any]: ...
+        def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc: ...
+        def set_robot(
+            self, *, model: str | None = None, base: Any = None, tcp: Any = None, label: str = ""
+        ) -> None: ...
+
+    def _init_analysis(self) -> None:
+        self.calibration_report = ""
+        self.approach = 0.02
+        """Approach / retract distance along the tool axis [m], drawn and used by the export."""
+        self.last_export: Any = None
+        """The last :class:`cadpath.export.ExportResult` (its executed poses are drawn)."""
+        self.simulation: tuple[str, dict[str, Any]] | None = None
+        self.optimization: tuple[str, Any] | None = None
+        """The last tool-rotation search: (path, :class:`cadpath.optimize.RotationResult`)."""
+        self.timing: tuple[str, Any] | None = None
+        """The last timing: (path name, :class:`cadpath.timing.CycleTime`)."""
+        self.pins: dict[str, dict[int, float]] = {}
+        """Tool angles [deg] pinned at targets, per path, for the rotation search."""
+        self.base_search: tuple[str, Any] | None = None
+        """The last base placement: (path name, :class:`cadpath.optimize.base.BaseResult`)."""
+
+    # -- timing ------------------------------------------------------------------------------
+
+    def time_path(self, name: str, *, speed: float, accel: float) -> Any:
+        """The cycle time of a path's program (approach, path, retract at the export's approach
+        distance) under the robot's limits; kept in :attr:`timing`."""
+        from cadpath.timing import TimingError, cycle_time
+
+        if self.derived(name) is None:
+            raise StudioError(f"path {name!r} has no targets to time")
+        robot, _ = self.robot()
+        report = self.reach(name)
+        try:
+            result = cycle_time(
+                robot, self.project.targets(name), speed=speed, accel=accel, approach=self.approach, report=report
+            )
+        except TimingError as err:
+            raise StudioError(f"timing refused: {err}") from err
+        self.timing = (name, result)
+        return result
+
+    def timed_joints(self, at: float) -> tuple[FloatArray, int]:
+        """The joints of the last timing at time ``at`` [s] into the path (linear between
+        targets) and the target passed last."""
+        if self.timing is None:
+            raise StudioError("time the path first")
+        path = self.timing[1].path
+        t = np.clip(float(at), 0.0, path.duration)
+        k = int(np.clip(np.searchsorted(path.t, t, side="right") - 1, 0, len(path.t) - 1))
+        if k + 1 >= len(path.t) or path.t[k + 1] <= path.t[k]:
+            return np.asarray(path.q[k]), k
+        f = (t - path.t[k]) / (path.t[k + 1] - path.t[k])
+        return np.asarray(path.q[k] + f * (path.q[k + 1] - path.q[k])), k
+
+    # -- optimisation ------------------------------------------------------------------------
+
+    def optimize_rotation(self, name: str, *, range_deg: float = 180.0, step_deg: float = 5.0) -> Any:
+        """Search the tool rotation about its own axis for a path (from its authored orientation);
+        the result is kept in :attr:`optimization` until applied."""
+        from cadpath.optimize import optimize_tool_rotation
+
+        doc = self.edit(name)
+        path = self._path(doc, name)
+        path.tool_rotation = None
+        authored = self.project.derive(doc).targets(name)
+        robot, checker = self.robot()
+        result = optimize_tool_rotation(
+            robot,
+            authored,
+            range_deg=range_deg,
+            step_deg=step_deg,
+            cell=checker,
+            options=None,
+            pinned=self.pins.get(name) or None,
+        )
+        self.optimization = (name, result)
+        return result
+
+    def pin_angle(self, name: str, target: int, angle_deg: float) -> None:
+        """Fix the tool angle at a target for the next rotation searches of the path."""
+        n = len(self.project.targets(name))
+        if not 0 <= int(target) < n:
+            raise StudioError(f"path {name!r} has targets 0 to {n - 1}, got {target}")
+        if not (np.isfinite(angle_deg) and abs(angle_deg) <= 180.0):
+            raise StudioError(f"a pinned angle must be within +-180 deg, got {angle_deg!r}")
+        self.pins.setdefault(name, {})[int(target)] = float(angle_deg)
+
+    def place_base(self, name: str, *, x: Any, y: Any, yaw_deg: Any = (-180.0, 180.0)) -> Any:
+        """Search the robot's base placement (z up, at the current height) for a path over the
+        region ``x``, ``y`` [m] and ``yaw_deg``; the result is kept in :attr:`base_search` until
+        applied."""
+        from cadpath.errors import GeometryError
+        from cadpath.optimize import optimize_base
+
+        if self.derived(name) is None:
+            raise StudioError(f"path {name!r} has no targets")
+        robot, checker = self.robot()
+        try:
+            result = optimize_base(robot, self.project.targets(name), x=x, y=y, yaw_deg=yaw_deg, cell=checker)
+        except GeometryError as err:
+            raise StudioError(f"base placement refused: {err}") from err
+        self.base_search = (name, result)
+        return result
+
+    def apply_base(self) -> None:
+        """Move the robot to the last base placement's result (undoable)."""
+        if self.base_search is None:
+            raise StudioError("run the base placement first")
+        self.set_robot(base=self.base_search[1].base, label="robot base (placement)")
+
+    def apply_rotation(self) -> None:
+        """Store the last optimisation's angles in its path (undoable)."""
+        from cadpath.optimize import rotation_keys
+
+        if self.optimization is None:
+            raise StudioError("run the optimisation first")
+        name, result = self.optimization
+        doc = self.edit(name)
+        self._path(doc, name).tool_rotation = rotation_keys(result.targets.s, result.angles_deg)
+        self.commit(doc, f"optimised tool rotation of {name}")
+
+    # -- force-control simulation ---------------------------------------------------------------
+
+    def simulate(
+        self, name: str, settings: Any = None, gains: Any = None, controller: str = "fuzzy-pi"
+    ) -> dict[str, Any]:
+        """The uncontrolled run and the controlled one along a path: ``{"none": run, controller: run}``."""
+        from cadpath.control.contact import simulate
+
+        d = self.derived(name)
+        if d is None:
+            raise StudioError(f"path {name!r} has no targets to simulate")
+        if controller not in CONTROLLERS[1:]:
+            raise StudioError(f"the controlled run uses 'pi' or 'fuzzy-pi', got {controller!r}")
+        length = float(d.targets.s[-1])
+        runs = {c: simulate(length, c, settings, gains, target_s=d.targets.s) for c in ("none", controller)}
+        self.simulation = (name, runs)
+        return runs
+
+    def replay_state(
+        self, name: str, run: Any, k: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+        """Where the tool is at sample k of a run: TCP position (3,), tool z (3,), joints (6,) or None.
+
+        The tool sits on the path at the sample's target index, moved by the correction u along
+        its axis; the robot's joints are interpolated between the targets' solutions.
+        """
+        d = self.derived(name)
+        if d is None:
+            raise StudioError(f"path {name!r} has no targets")
+        t = d.targets
+        x = float(np.clip(run.discrete_time[k], 0, len(t) - 1))
+        i = min(int(x), len(t) - 2) if len(t) > 1 else 0
+        f = x - i if len(t) > 1 else 0.0
+        j = min(i + 1, len(t) - 1)
+        pos = (1 - f) * t.positions[i] + f * t.positions[j]
+        z = (1 - f) * t.poses[i, :3, 2] + f * t.poses[j, :3, 2]
+        z = z / np.linalg.norm(z)
+        pos = pos + z * float(run.u[k])
+        report = self.reach(name, compute=False)
+        q = None if report is None else (1 - f) * report.q[i] + f * report.q[j]
+        return pos, z, q
+
+    # -- export ------------------------------------------------------------------------------
+
+    def set_config(self, shoulder: int = 0, wrist: int = 0, elbow: int = 0) -> None:
+        """Pin IK configuration signs (+1 or -1; 0 leaves that choice free) and recheck."""
+        for label, value in (("shoulder", shoulder), ("wrist", wrist), ("elbow", elbow)):
+            if value not in (-1, 0, 1):
+                raise StudioError(f"{label} must be +1, -1 or 0 (free), got {value!r}")
+        self.config = {k: v for k, v in (("shoulder", shoulder), ("wrist", wrist), ("elbow", elbow)) if v}
+        self._notify()
+
+    def export_files(self, options: Any) -> list[tuple[str, str]]:
+        """The files of a path exported as :class:`cadpath.export.ExportOptions` ask (two for KRL).
+
+        The same use case as ``cadpath export``: approach, path and retract are checked as the
+        program moves them (in the calibrated frame when taught points are given) with the
+        studio's pinned configuration and collision checker.
+        """
+        from cadpath.export import export_path
+        from cadpath.reach import check_reachability
+
+        name = options.path
+        if name is None or self.derived(name) is None:
+            raise StudioError(f"path {name!r} has no targets to export")
+        robot, checker = self.robot()
+
+        def check(poses: Any, with_cell: bool) -> Any:
+            return check_reachability(robot, poses, cell=checker if with_cell else None, config=self.config or None)
+
+        result = export_path(self.project, options, check=check)
+        self.calibration_report = "" if result.calibration is None else result.calibration.report()
+        self.last_export = result
+        return list(result.files)

@@ -1,0 +1,318 @@
+"""The studio's document: the project, its labelled undo history, autosave and recovery, files.
+
+Every change goes through :meth:`DocumentState.commit`: the new document is checked and every path
+discretized first, and only if that succeeds (and it is autosaved) does it replace the old one, so
+the document is never left half-changed.
+
+Document versions share what they did not change: an edit copies the parts it changes
+(:meth:`DocumentState.edit`) and keeps the other paths as the same objects, so a commit checks,
+derives and autosaves only what changed, and the history holds versions, not JSON texts.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import threading
+from collections.abc import Callable
+from pathlib import Path as FilePath
+from typing import Any
+
+from cadpath.errors import CadpathError
+from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
+from cadpath.project.schema import PathDoc, reference_problems
+
+#: Versions kept for undo.
+MAX_HISTORY = 200
+
+
+class StudioError(CadpathError, ValueError):
+    """An action the studio refuses; the message says why and what to do."""
+
+
+class DocumentState:
+    """The project document with its history; the other parts of the state build on it."""
+
+    project: Project
+    recovery_path: FilePath | None
+    selected_path: str | None
+    history: list[tuple[str, ProjectDoc]]
+    """(what the edit did, the version before it), oldest first."""
+    future: list[tuple[str, ProjectDoc]]
+    listeners: list[Callable[[], None]]
+    lock: threading.RLock
+    offered_recovery: FilePath | None
+    save_folder: FilePath | None
+    """Where a project opened as a copy (the bundled demo) is saved; None: beside its file."""
+
+    def _init_document(self, project: Project, recovery_path: FilePath | None) -> None:
+        self.project = project
+        self.recovery_path = recovery_path
+        self.selected_path = project.doc.paths[0].name if project.doc.paths else None
+        self.history, self.future, self.listeners = [], [], []
+        self.lock = threading.RLock()
+        self.offered_recovery = None
+        self.save_folder = None
+        self._path_json: dict[int, tuple[PathDoc, str]] = {}
+
+    @property
+    def doc(self) -> ProjectDoc:
+        return self.project.doc
+
+    # -- changes -----------------------------------------------------------------------------
+
+    def _notify(self) -> None:
+        for listener in list(self.listeners):
+            listener()
+
+    def edit(self, *paths: str) -> ProjectDoc:
+        """A copy of the document to change: cell, frames, robot and the named paths are copies,
+        the other paths are shared with the current version (change only those named)."""
+        doc = self.doc
+        return doc.model_copy(
+            update={
+                "cell": [c.model_copy(deep=True) for c in doc.cell],
+                "frames": [f.model_copy(deep=True) for f in doc.frames],
+                "robot": doc.robot.model_copy(deep=True),
+                "paths": [p.model_copy(deep=True) if p.name in paths else p for p in doc.paths],
+            }
+        )
+
+    def _checked(self, new_doc: ProjectDoc) -> ProjectDoc:
+        """``new_doc`` validated: the changed paths (not shared with the current version) in full,
+        cell, frames and robot, and the references between them."""
+        shared = {id(p) for p in self.doc.paths}
+        changed = [p for p in new_doc.paths if id(p) not in shared]
+        head = new_doc.model_dump(mode="json", exclude={"paths"})
+        head["paths"] = [p.model_dump(mode="json") for p in changed]
+        valid = parse_project(head, "the edited project")
+        fresh = iter(valid.paths)
+        paths = [next(fresh) if id(p) not in shared else p for p in new_doc.paths]
+        doc = ProjectDoc.model_construct(
+            format=valid.format,
+            version=valid.version,
+            cell=valid.cell,
+            frames=valid.frames,
+            robot=valid.robot,
+            paths=paths,
+        )
+        problems = reference_problems(doc)
+        if problems:
+            raise StudioError("\n".join(problems))
+        return doc
+
+    def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None:
+        """Replace the document after checking that every path still discretizes and autosaving it.
+
+        All or nothing: a document that does not validate, or that cannot be autosaved, is not
+        applied and the error says why. ``label`` says what the edit did ("Undo: base x").
+        """
+        with self.lock:
+            if self.offered_recovery is not None:
+                raise StudioError(
+                    f"unsaved work from {self.recovery_time()} was found: restore or discard it first "
+                    "(File tab), so that it is not overwritten"
+                )
+            checked = self._checked(new_doc)
+            # the loaded cell and the paths whose documents did not change are reused
+            candidate = self.project.derive(checked)
+            for p in checked.paths:
+                if p.segments:
+                    self._derive_in(candidate, p)
+            self._autosave(checked)
+            self.history.append((label, self.doc))
+            del self.history[:-MAX_HISTORY]
+            self.future.clear()
+            self.project = candidate
+            if select is not None:
+                self.selected_path = select
+            self._keep_selection()
+        self._notify()
+
+    def _derive_in(self, project: Project, path: PathDoc) -> Any:
+        """Hook: derive a path's results in a candidate project (raises if it does not discretize)."""
+        return project.targets(path.name)
+
+    def _keep_selection(self) -> None:
+        names = [p.name for p in self.doc.paths]
+        if self.selected_path not in names:
+            self.selected_path = names[0] if names else None
+
+    def _restore(self, doc: ProjectDoc) -> None:
+        self._autosave(doc)
+        self.project = self.project.derive(doc)
+        self._keep_selection()
+        self._clear_picks()
+
+    def _clear_picks(self) -> None:
+        """Hook: forget picks in progress (the picking part of the state)."""
+
+    def undo(self) -> str:
+        """Undo the last edit; returns what it did."""
+        with self.lock:
+            if not self.history:
+                raise StudioError("nothing to undo")
+            label, doc = self.history[-1]
+            current = self.doc
+            self._restore(doc)
+            self.history.pop()
+            self.future.append((label, current))
+        self._notify()
+        return label
+
+    def redo(self) -> str:
+        """Redo the last undone edit; returns what it did."""
+        with self.lock:
+            if not self.future:
+                raise StudioError("nothing to redo")
+            label, doc = self.future[-1]
+            current = self.doc
+            self._restore(doc)
+            self.future.pop()
+            self.history.append((label, current))
+        self._notify()
+        return label
+
+    def undo_label(self) -> str | None:
+        return self.history[-1][0] if self.history else None
+
+    def redo_label(self) -> str | None:
+        return self.future[-1][0] if self.future else None
+
+    # -- autosave and recovery -----------------------------------------------------------------
+
+    def compact_json(self, doc: ProjectDoc) -> str:
+        """The document as compact JSON (the recovery file), each path's text kept while the path
+        is shared between versions."""
+        head = json.dumps(doc.model_dump(mode="json", exclude_none=True, exclude={"paths"}))
+        texts, keep = [], {}
+        for p in doc.paths:
+            cached = self._path_json.get(id(p))
+            text = cached[1] if cached is not None and cached[0] is p else p.model_dump_json(exclude_none=True)
+            keep[id(p)] = (p, text)
+            texts.append(text)
+        self._path_json = keep
+        return head[:-1] + (', "paths": [' + ", ".join(texts) + "]}\n")
+
+    def _autosave(self, doc: ProjectDoc) -> None:
+        if self.recovery_path is None:
+            return
+        try:
+            write_atomic(self.recovery_path, self.compact_json(doc))
+        except OSError as err:
+            raise StudioError(
+                f"the edit is not applied: the unsaved work cannot be kept in {self.recovery_path} ({err.strerror or err})"
+            ) from err
+
+    def _find_recovery(self) -> FilePath | None:
+        from cadpath.project import read_project
+
+        rec, proj = self.recovery_path, self.project.path
+        if rec is None or not rec.is_file() or proj is None:
+            return None
+        try:
+            newer = rec.stat().st_mtime > proj.stat().st_mtime
+            differs = read_project(rec) != self.doc
+        except (OSError, CadpathError):
+            return None
+        return rec if newer and differs else None
+
+    def recovery_time(self) -> str:
+        """When the offered recovery file was written (local time), or ""."""
+        import datetime
+
+        if self.offered_recovery is None:
+            return ""
+        stamp = datetime.datetime.fromtimestamp(self.offered_recovery.stat().st_mtime)
+        return stamp.strftime("%Y-%m-%d %H:%M:%S")
+
+    def resolve_recovery(self, restore: bool) -> None:
+        """Restore the offered unsaved work (undoable) or discard it; edits wait for this choice."""
+        with self.lock:
+            rec = self.offered_recovery
+            if rec is None:
+                raise StudioError("there is no unsaved work to restore")
+            if restore:
+                from cadpath.project import read_project
+
+                doc = read_project(rec)
+                self._check_meshes(doc)
+                self.offered_recovery = None
+                self.commit(doc, "restore unsaved work")
+            else:
+                self.offered_recovery = None
+                rec.unlink(missing_ok=True)
+        self._notify()
+
+    def _check_meshes(self, doc: ProjectDoc) -> None:
+        """Every mesh of ``doc`` resolves inside the project folder and loads (nothing changes)."""
+        candidate = Project(doc, self.project.folder, self.project.path)
+        try:
+            candidate.cell()
+        except CadpathError as err:
+            raise StudioError(f"refused, the document is unchanged: {err}") from err
+
+    # -- files -------------------------------------------------------------------------------
+
+    def save(self, path: str | FilePath | None = None) -> FilePath:
+        """Save to ``path`` (a .json name) or to the file the project came from.
+
+        A project opened as a copy (the bundled demo) has no file of its own: it is saved under a
+        new name in :attr:`save_folder`, with its meshes copied beside it.
+        """
+        if path is None and (self.project.path is None or self.save_folder is not None):
+            where = f" (it goes into {self.save_folder})" if self.save_folder is not None else ""
+            raise StudioError(f"this project has no file of its own yet: type a file name and use Save as{where}")
+        target = FilePath(path) if path else self.project.path
+        assert target is not None
+        if target.suffix != ".json":
+            raise StudioError(f"a project file ends in .json, got {target.name!r}")
+        folder = self.save_folder or self.project.folder
+        target = target if target.is_absolute() else folder / target
+        if target.resolve().parent != folder.resolve():
+            raise StudioError(f"save the project beside its meshes, in {folder}")
+        if self.offered_recovery is not None:
+            raise StudioError("restore or discard the unsaved work found at start first (File tab)")
+        if self.save_folder is not None:
+            self._copy_meshes(folder)
+        self.project.save(target)
+        if self.save_folder is not None:  # the copy now lives in its own folder
+            self.project = Project(self.doc, target.resolve().parent, target.resolve())
+            self.save_folder = None
+        if self.recovery_path is not None:
+            self.recovery_path.unlink(missing_ok=True)
+            self.recovery_path = target.with_suffix(".recovery.json")
+        return target
+
+    def _copy_meshes(self, folder: FilePath) -> None:
+        """Copy the cell's mesh files into ``folder`` (same relative paths); an existing file with
+        other content is refused, never overwritten."""
+        from cadpath.project import resolve_mesh
+
+        plan = []
+        for part in self.doc.cell:
+            src = resolve_mesh(self.project.folder, part.mesh)
+            dst = folder / part.mesh
+            if dst.exists() and dst.read_bytes() != src.read_bytes():
+                raise StudioError(
+                    f"{dst} exists with other content; save the copy into another folder or rename that file"
+                )
+            plan.append((src, dst))
+        for src, dst in plan:
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            if not dst.exists():
+                shutil.copy2(src, dst)
+
+    def project_json(self) -> str:
+        return dump_project(self.doc)
+
+    def load_json(self, text: str, source: str = "uploaded project") -> None:
+        """Replace the document by a project given as JSON text (undoable)."""
+        from cadpath.project.document import decode_json
+
+        doc = parse_project(decode_json(text, source), source)
+        self._check_meshes(doc)
+        with self.lock:
+            self.commit(doc, f"open {source}")
+            # a project opened from elsewhere is saved only under a name the user confirms
+            self.project.path = None

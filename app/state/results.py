@@ -1,0 +1,185 @@
+"""Results derived from the document: targets, deviation and chord error, reachability.
+
+They are cached on each path's content (its segments and tool rotation, with the cell they are
+measured against), not on its name or on the whole document: an edit of one path re-derives that
+path only, renaming or re-framing a path re-derives nothing, and undo finds the earlier results.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cadpath.path.circle import circle_from_points
+from cadpath.path.deviation import segment_deviation
+from cadpath.path.kinds import kind_of
+from cadpath.path.targets import Targets
+from cadpath.project import Project
+from cadpath.project.schema import PathDoc
+
+#: Results kept per cache (paths of the current version and of recent undo steps).
+CACHE_SIZE = 512
+
+
+@dataclass
+class Derived:
+    """Results derived from one path's content."""
+
+    targets: Targets
+    kinds: list[str]
+    """The build mode (:data:`cadpath.path.kinds.KINDS`) of each library segment."""
+    deviation: NDArray[np.float64]
+    """Distance of each target from its intended curve [m], shape (N,)."""
+    deviation_percent: NDArray[np.float64]
+    """Radial deviation in % of the radius for arc and three-point Nagata targets, else 0."""
+    chord: NDArray[np.float64]
+    """Chord error at each target: the larger of the moves into and out of it [m], shape (N,)."""
+
+
+class LRU(OrderedDict[str, Any]):
+    """A dict that forgets its least recently used entries beyond ``size``."""
+
+    def __init__(self, size: int = CACHE_SIZE) -> None:
+        super().__init__()
+        self.size = size
+
+    def get_recent(self, key: str) -> Any:
+        if key not in self:
+            return None
+        self.move_to_end(key)
+        return self[key]
+
+    def put(self, key: str, value: Any) -> None:
+        self[key] = value
+        self.move_to_end(key)
+        while len(self) > self.size:
+            self.popitem(last=False)
+
+
+class Results:
+    """The derived-results part of the studio state."""
+
+    project: Project
+
+    def _init_results(self) -> None:
+        self._derived = LRU()
+        self._reach = LRU()
+        self._content: dict[int, tuple[PathDoc, str]] = {}
+        self._robot: tuple[str, Any, Any] | None = None
+        self.derive_count = 0
+        """How many times a path's results were computed (not found in the cache)."""
+        self.config: dict[str, int] = {}
+        """Pinned IK configuration for the reachability check, e.g. {"elbow": 1}."""
+
+    def _cell_key(self, project: Project) -> str:
+        return str([c.model_dump_json() for c in project.doc.cell])
+
+    def content_key(self, path: PathDoc, project: Project | None = None) -> str:
+        """What a path's results depend on: its segments, tool rotation and the cell."""
+        cached = self._content.get(id(path))
+        if cached is None or cached[0] is not path:
+            if len(self._content) > 4 * CACHE_SIZE:
+                self._content.clear()
+            text = path.model_dump_json(include={"segments", "tool_rotation"})
+            cached = (path, text)
+            self._content[id(path)] = cached
+        return self._cell_key(project or self.project) + cached[1]
+
+    def _path_doc(self, project: Project, name: str) -> PathDoc:
+        for p in project.doc.paths:
+            if p.name == name:
+                return p
+        from app.state.document import StudioError
+
+        raise StudioError(f"no path named {name!r}; create one with 'New path'")
+
+    def derived(self, name: str) -> Derived | None:
+        """Targets and deviation of a path (None for a path without segments)."""
+        return self._derive_in(self.project, self._path_doc(self.project, name))
+
+    def _derive_in(self, project: Project, path: PathDoc) -> Any:
+        if not path.segments:
+            return None
+        key = self.content_key(path, project)
+        found = self._derived.get_recent(key)
+        if found is not None:
+            return found
+        result = _derive(project, path.name)
+        self.derive_count += 1
+        self._derived.put(key, result)
+        return result
+
+    def robot(self) -> tuple[Any, Any]:
+        """The placed robot and its collision checker for the cell (cached on robot and cell)."""
+        from cadpath.reach import CollisionChecker
+
+        key = self.project.doc.robot.model_dump_json() + self._cell_key(self.project)
+        if self._robot is None or self._robot[0] != key:
+            robot = self.project.robot()
+            self._robot = (key, robot, CollisionChecker(robot, self.project.cell().world_meshes()))
+        return self._robot[1], self._robot[2]
+
+    def reach(self, name: str, *, compute: bool = True) -> Any:
+        """The reachability report of a path (cached); None if not computed and ``compute`` is False."""
+        from cadpath.reach import check_reachability
+
+        d = self.derived(name)
+        if d is None:
+            return None
+        key = (
+            self.content_key(self._path_doc(self.project, name))
+            + self.project.doc.robot.model_dump_json()
+            + str(sorted(self.config.items()))
+        )
+        found = self._reach.get_recent(key)
+        if found is not None or not compute:
+            return found
+        robot, checker = self.robot()
+        report = check_reachability(robot, d.targets, cell=checker, config=self.config or None)
+        self._reach.put(key, report)
+        return report
+
+    def stats(self, name: str) -> dict[str, float]:
+        """Target count, min/mean/max step [m] and max deviation [m] of a path."""
+        d = self.derived(name)
+        if d is None:
+            return {"targets": 0.0}
+        steps = d.targets.steps
+        return {
+            "targets": float(len(d.targets)),
+            "length": float(d.targets.s[-1]),
+            "step_min": float(steps.min()) if len(steps) else 0.0,
+            "step_mean": float(steps.mean()) if len(steps) else 0.0,
+            "step_max": float(steps.max()) if len(steps) else 0.0,
+            "deviation_max": float(np.max(np.abs(d.deviation))),
+            "deviation_percent_max": float(np.max(np.abs(d.deviation_percent))),
+        }
+
+
+def _derive(project: Project, name: str) -> Derived:
+    targets = project.targets(name)
+    path = project.build_path(name)
+    dev = np.zeros(len(targets))
+    pct = np.zeros(len(targets))
+    kinds = []
+    bounds = np.searchsorted(targets.segment, np.arange(len(path.segments) + 1))
+    for i, seg in enumerate(path.segments):
+        idx = slice(int(bounds[i]), int(bounds[i + 1]))
+        kinds.append(kind_of(seg.kind, len(seg.points), getattr(seg, "normals", None) is not None).mode)
+        d = segment_deviation(seg, targets.positions[idx])
+        if d is None:  # a curve from surface normals stands for the surface: measure from it
+            closest, _, _ = project.cell().closest(targets.positions[idx])
+            d = np.linalg.norm(targets.positions[idx] - closest, axis=1)
+        elif len(seg.points) == 3:
+            pct[idx] = 100.0 * d / circle_from_points(*seg.points).radius
+        dev[idx] = d
+    chord = np.zeros(len(targets))
+    if len(targets) > 1:
+        err = targets.chord_error
+        chord[:-1] = err
+        chord[1:] = np.maximum(chord[1:], err)
+    return Derived(targets, kinds, dev, pct, chord)

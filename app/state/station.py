@@ -1,0 +1,456 @@
+"""The station: the cell's parts, the work frames, the paths and their settings, the robot.
+
+Every change is one labelled, undoable commit; a value that is not valid is refused with the
+reason and the valid range, and nothing changes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path as FilePath
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from app.state.document import StudioError
+from app.state.picking import _free_name
+from cadpath.cell import MESH_FORMATS, CellError, load_mesh
+from cadpath.errors import CadpathError
+from cadpath.options import MODELS, ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES, UNITS
+from cadpath.project import Project, ProjectDoc
+from cadpath.project.schema import CellPartDoc, PathDoc
+
+#: Largest mesh upload [bytes].
+MAX_UPLOAD = 50 * 1024 * 1024
+#: A part larger or smaller than this across is probably in other units [m].
+PLAUSIBLE_SIZE = (0.002, 10.0)
+#: Process angle limits [deg].
+ANGLE_LIMITS = {"lead_deg": 90.0, "tilt_deg": 90.0, "spin_deg": 180.0}
+
+
+def _choice(what: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise StudioError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
+    return str(value)
+
+
+def size_warning(extent: float, units: str) -> str:
+    """A warning when a part of ``extent`` [m] across is implausible in ``units``, else ""."""
+    if extent > PLAUSIBLE_SIZE[1]:
+        guess = "mm" if units != "mm" else "a smaller unit"
+        return (
+            f"this part is {extent:.1f} m across in {units}; did you mean {guess}? (set its units in the Station tab)"
+        )
+    if 0 < extent < PLAUSIBLE_SIZE[0]:
+        guess = "m" if units != "m" else "a larger unit"
+        return (
+            f"this part is {extent * 1e3:.3f} mm across in {units}; did you mean {guess}? "
+            "(set its units in the Station tab)"
+        )
+    return ""
+
+
+class Station:
+    """The station-editing part of the studio state."""
+
+    project: Project
+    selected_path: str | None
+
+    if TYPE_CHECKING:  # provided by the other parts of the state
+
+        def _notify(self) -> None: ...
+        def edit(self, *paths: str) -> ProjectDoc: ...
+        def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None: ...
+        def derived(self, name: str) -> Any: ...
+        def _clear_picks(self) -> None: ...
+
+    def _init_station(self) -> None:
+        self.step = 0.005
+        self.spacing = "paper"
+        self.orientation = "slerp"
+        self.tolerance: float | None = None
+        """Chord tolerance [m] for new segments; None: the step alone."""
+        self.projection = "none"
+        """Projection of new segments' targets onto the cell: one of :data:`cadpath.options.PROJECTIONS`."""
+        self.process: dict[str, Any] = {}
+        """Process angles for new segments (tool_x, lead_deg, tilt_deg, spin_deg)."""
+        self.hidden: set[str] = set()
+        """Parts not drawn (a view setting, not part of the document)."""
+
+    @property
+    def doc(self) -> ProjectDoc:
+        return self.project.doc
+
+    # -- paths -------------------------------------------------------------------------------
+
+    def path_names(self) -> list[str]:
+        return [p.name for p in self.doc.paths]
+
+    def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc:
+        for p in doc.paths:
+            if p.name == name:
+                return p
+        raise StudioError(f"no path named {name!r}; create one with 'New path'")
+
+    def _check_name(self, what: str, name: str, taken: list[str]) -> str:
+        name = name.strip()
+        if not name:
+            raise StudioError(f"a {what} name cannot be empty")
+        if len(name) > 100 or any(ord(c) < 32 for c in name):
+            raise StudioError(f"a {what} name has 1 to 100 printable characters, got {name!r}")
+        if name in taken:
+            raise StudioError(f"a {what} named {name!r} exists already; choose another name")
+        return name
+
+    def new_path(self, name: str | None = None) -> str:
+        names = self.path_names()
+        name = _free_name(set(names), "path") if name is None else self._check_name("path", name, names)
+        doc = self.edit()
+        frame = self.doc.paths[-1].frame if self.doc.paths else (doc.frames[0].name if doc.frames else None)
+        doc.paths.append(PathDoc(name=name, frame=frame, segments=[]))
+        self._clear_picks()
+        self.commit(doc, f"new path {name}", select=name)
+        return name
+
+    def rename_path(self, old: str, new: str) -> None:
+        self._path(self.doc, old)
+        if new.strip() == old:
+            return
+        new = self._check_name("path", new, self.path_names())
+        doc = self.edit(old)
+        self._path(doc, old).name = new
+        self.commit(doc, f"rename path {old} to {new}", select=new)
+
+    def delete_path(self, name: str) -> None:
+        self._path(self.doc, name)
+        doc = self.edit()
+        doc.paths = [p for p in doc.paths if p.name != name]
+        self.commit(doc, f"delete path {name}")
+
+    def duplicate_path(self, name: str) -> str:
+        """A copy of a path under a free name, after it."""
+        source = self._path(self.doc, name)
+        copy = source.model_copy(deep=True)
+        copy.name = _free_name(set(self.path_names()), f"{name}_copy")
+        doc = self.edit()
+        doc.paths.insert(self.path_names().index(name) + 1, copy)
+        self.commit(doc, f"duplicate path {name}", select=copy.name)
+        return copy.name
+
+    def move_path(self, name: str, by: int) -> None:
+        """Move a path ``by`` places in the order (the programs' and the list's order)."""
+        names = self.path_names()
+        i = names.index(self._path(self.doc, name).name)
+        j = int(np.clip(i + by, 0, len(names) - 1))
+        if i == j:
+            raise StudioError(f"path {name!r} is already {'first' if by < 0 else 'last'}")
+        doc = self.edit()
+        doc.paths.insert(j, doc.paths.pop(i))
+        self.commit(doc, f"move path {name} {'up' if by < 0 else 'down'}")
+
+    def reverse_path(self, name: str) -> None:
+        """Run a path the other way: segments in reverse order, each from its end to its start
+        (a tool rotation keeps its angles at the same places)."""
+        path = self._path(self.doc, name)
+        if not path.segments:
+            raise StudioError(f"path {name!r} has no segments to reverse")
+        length = float(self.derived(name).targets.s[-1])
+        doc = self.edit(name)
+        p = self._path(doc, name)
+        for seg in p.segments:
+            if seg.kind == "edge":
+                seg.reverse = not seg.reverse
+                continue
+            seg.points = seg.points[::-1]
+            if seg.orientations is not None:
+                seg.orientations = seg.orientations[::-1]
+            if seg.normals is not None:
+                seg.normals = seg.normals[::-1]
+        p.segments = p.segments[::-1]
+        if p.tool_rotation:
+            p.tool_rotation = [[length - s, a] for s, a in p.tool_rotation[::-1]]
+        self.commit(doc, f"reverse path {name}")
+
+    def set_path_frame(self, name: str, frame: str | None) -> None:
+        """The work frame a path's targets are exported in (None: world)."""
+        if frame is not None and frame not in {f.name for f in self.doc.frames}:
+            known = ", ".join(f.name for f in self.doc.frames) or "none defined"
+            raise StudioError(f"no frame named {frame!r} (frames: {known})")
+        if self._path(self.doc, name).frame == frame:
+            return
+        doc = self.edit(name)
+        self._path(doc, name).frame = frame
+        self.commit(doc, f"frame of {name}")
+
+    def delete_last_segment(self, name: str) -> None:
+        doc = self.edit(name)
+        path = self._path(doc, name)
+        if not path.segments:
+            raise StudioError(f"path {name!r} has no segments")
+        path.segments.pop()
+        self.commit(doc, f"delete last segment of {name}")
+
+    def select(self, name: str) -> None:
+        self._path(self.doc, name)
+        self.selected_path = name
+        self._clear_picks()
+        self._notify()
+
+    # -- frames ------------------------------------------------------------------------------
+
+    def rename_frame(self, old: str, new: str) -> None:
+        frames = [f.name for f in self.doc.frames]
+        if old not in frames:
+            raise StudioError(f"no frame named {old!r}")
+        if new.strip() == old:
+            return
+        new = self._check_name("frame", new, frames)
+        doc = self.edit(*[p.name for p in self.doc.paths if p.frame == old])
+        next(f for f in doc.frames if f.name == old).name = new
+        for p in doc.paths:
+            if p.frame == old:
+                p.frame = new
+        self.commit(doc, f"rename frame {old} to {new}")
+
+    def delete_frame(self, name: str) -> list[str]:
+        """Delete a frame; the paths in it move to the world frame (returned)."""
+        if name not in {f.name for f in self.doc.frames}:
+            raise StudioError(f"no frame named {name!r}")
+        users = [p.name for p in self.doc.paths if p.frame == name]
+        doc = self.edit(*users)
+        doc.frames = [f for f in doc.frames if f.name != name]
+        for p in doc.paths:
+            if p.frame == name:
+                p.frame = None
+        self.commit(doc, f"delete frame {name}")
+        return users
+
+    # -- parts -------------------------------------------------------------------------------
+
+    def _part(self, doc: ProjectDoc, name: str) -> CellPartDoc:
+        for c in doc.cell:
+            if c.name == name:
+                return c
+        raise StudioError(f"no part named {name!r} in the cell")
+
+    def _edge_users(self, part: str) -> list[str]:
+        return [p.name for p in self.doc.paths if any(s.kind == "edge" and s.part == part for s in p.segments)]
+
+    def rename_part(self, old: str, new: str) -> None:
+        self._part(self.doc, old)
+        if new.strip() == old:
+            return
+        new = self._check_name("part", new, [c.name for c in self.doc.cell])
+        doc = self.edit(*self._edge_users(old))
+        self._part(doc, old).name = new
+        for p in doc.paths:
+            for s in p.segments:
+                if s.kind == "edge" and s.part == old:
+                    s.part = new
+        self.hidden = {new if h == old else h for h in self.hidden}
+        self.commit(doc, f"rename part {old} to {new}")
+
+    def delete_part(self, name: str) -> None:
+        """Remove a part from the cell (its mesh file stays, so undo brings it back)."""
+        self._part(self.doc, name)
+        users = self._edge_users(name)
+        if users:
+            raise StudioError(
+                f"part {name!r} carries the edges of path{'s' if len(users) > 1 else ''} {', '.join(users)}; "
+                "delete or rebuild those first"
+            )
+        doc = self.edit()
+        doc.cell = [c for c in doc.cell if c.name != name]
+        self.commit(doc, f"delete part {name}")
+
+    def set_part_pose(self, name: str, pose: Any) -> None:
+        """Place a part: its pose T_world_part (4x4)."""
+        m = np.asarray(pose, dtype=np.float64)
+        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+            raise StudioError(f"a part's pose is a finite 4x4 matrix, got shape {m.shape}")
+        if np.allclose(m, self._part(self.doc, name).pose, atol=1e-9):
+            return
+        doc = self.edit(*self._edge_users(name))
+        try:
+            self._part(doc, name).pose = m.tolist()
+        except ValueError as err:
+            raise StudioError(f"pose of {name!r} refused: {err}") from err
+        self.commit(doc, f"place part {name}")
+
+    def set_part_units(self, name: str, units: str) -> str:
+        """The length unit of a part's mesh file; returns a size warning or ""."""
+        units = _choice("units", units, UNITS)
+        if self._part(self.doc, name).units == units:
+            return ""
+        doc = self.edit(*self._edge_users(name))
+        self._part(doc, name).units = units  # type: ignore[assignment]
+        self.commit(doc, f"units of {name}")
+        return size_warning(self._extent(name), units)
+
+    def _extent(self, name: str) -> float:
+        mesh = self.project.cell().parts[name].world_mesh
+        return float(np.max(mesh.extents)) if len(mesh.vertices) else 0.0
+
+    def set_part_visible(self, name: str, visible: bool) -> None:
+        self._part(self.doc, name)
+        (self.hidden.discard if visible else self.hidden.add)(name)
+        self._notify()
+
+    def add_mesh(self, filename: str, content: bytes, units: str = "m") -> tuple[str, str]:
+        """Add an uploaded mesh file to the cell (saved into the project's meshes folder).
+
+        Returns the part's name and a warning when its size suggests other units (or "")."""
+        units = _choice("units", units, UNITS)
+        name = FilePath(filename).name
+        suffix = FilePath(name).suffix.lower()
+        if suffix not in MESH_FORMATS:
+            raise StudioError(f"{name}: uploads must be one of {', '.join(MESH_FORMATS)}")
+        if len(content) > MAX_UPLOAD:
+            raise StudioError(
+                f"{name}: {len(content) / 1e6:.1f} MB is over the upload limit of {MAX_UPLOAD / 1e6:.0f} MB"
+            )
+        if not content:
+            raise StudioError(f"{name}: the file is empty")
+        folder = self.project.folder / "meshes"
+        folder.mkdir(exist_ok=True)
+        stem = FilePath(name).stem.replace(" ", "_") or "part"
+        part = stem
+        i = 2
+        while part in {c.name for c in self.doc.cell} or (folder / f"{part}{suffix}").exists():
+            part = f"{stem}_{i}"
+            i += 1
+        target = folder / f"{part}{suffix}"
+        tmp = folder / f".{part}{suffix}.upload"
+        tmp.write_bytes(content)
+        try:
+            mesh = load_mesh(tmp.rename(target), units)
+        except CellError as err:
+            target.unlink(missing_ok=True)
+            raise StudioError(str(err).replace(target.name, name)) from err
+        extent = float(np.max(mesh.extents)) if len(mesh.vertices) else 0.0
+        doc = self.edit()
+        doc.cell.append(CellPartDoc(name=part, mesh=f"meshes/{target.name}", units=units))  # type: ignore[arg-type]
+        try:
+            self.commit(doc, f"add part {part}")
+        except CadpathError:
+            target.unlink(missing_ok=True)
+            raise
+        return part, size_warning(extent, units)
+
+    # -- segment settings ------------------------------------------------------------------------
+
+    def segment_defaults(self) -> dict[str, Any]:
+        """The settings a new segment gets (the Build tab's fields)."""
+        return {
+            "step": self.step,
+            "spacing": self.spacing,
+            "orientation": self.orientation,
+            "tolerance": self.tolerance,
+            "projection": self.projection,
+            **self.process,
+        }
+
+    def set_segment_options(
+        self,
+        *,
+        step: float | None = None,
+        spacing: str | None = None,
+        orientation: str | None = None,
+        tolerance: float | None = None,
+        process: dict[str, Any] | None = None,
+        projection: str | None = None,
+    ) -> None:
+        """Set step k [m], spacing, orientation mode, chord tolerance [m] (0: none) or process
+        angles (``{"tool_x": ..., "lead_deg": ..., "tilt_deg": ..., "spin_deg": ...}``) for new
+        segments and the selected path's."""
+        for key, value in (process or {}).items():
+            if key == "tool_x":
+                _choice("tool x", value, TOOL_X_MODES)
+            elif key not in ANGLE_LIMITS or not (np.isfinite(value) and abs(value) <= ANGLE_LIMITS[key]):
+                raise StudioError(
+                    f"{key.replace('_deg', '')} must be within +-{ANGLE_LIMITS.get(key, 0):g} deg, got {value!r}"
+                )
+        if tolerance is not None and not (np.isfinite(tolerance) and 0.0 <= tolerance <= 1.0):
+            raise StudioError(f"chord tolerance must be between 0 (none) and 1000 mm, got {tolerance * 1e3:g} mm")
+        if step is not None and not (np.isfinite(step) and 0.0 < step <= 10.0):
+            raise StudioError(f"step k must be more than 0 and at most 10000 mm, got {step * 1e3:g} mm")
+        if spacing is not None:
+            _choice("spacing", spacing, SPACINGS)
+        if orientation is not None:
+            _choice("orientation", orientation, ORIENTATIONS)
+        if projection is not None:
+            _choice("projection", projection, PROJECTIONS)
+        if self.selected_path is not None and self._path(self.doc, self.selected_path).segments:
+            name = self.selected_path
+            doc = self.edit(name)
+            for seg in self._path(doc, name).segments:
+                if step is not None:
+                    seg.step = float(step)
+                if spacing is not None:
+                    seg.spacing = spacing  # type: ignore[assignment]
+                if orientation is not None and seg.kind != "edge":
+                    seg.orientation = orientation  # type: ignore[assignment]
+                if projection is not None and seg.kind != "edge":
+                    seg.projection = projection  # type: ignore[assignment]
+                if tolerance is not None:
+                    seg.tolerance = float(tolerance) if tolerance > 0 else None
+                for key, value in (process or {}).items():
+                    setattr(seg, key, value)
+            given = {
+                "step k": step,
+                "spacing": spacing,
+                "orientation": orientation,
+                "chord tolerance": tolerance,
+                "projection": projection,
+            }
+            what = [k for k, v in given.items() if v is not None] + [k.replace("_deg", "") for k in process or {}]
+            if self._path(doc, name) != self._path(self.doc, name):
+                self.commit(doc, " and ".join(what) + f" of {name}")
+        self.step = float(step) if step is not None else self.step
+        self.spacing = spacing or self.spacing
+        self.orientation = orientation or self.orientation
+        self.projection = projection or self.projection
+        if tolerance is not None:
+            self.tolerance = float(tolerance) if tolerance > 0 else None
+        self.process.update(process or {})
+
+    def move_key_point(self, name: str, segment: int, index: int, position: Any) -> None:
+        """Move a key point; a junction point moves in both segments that share it."""
+        p = np.asarray(position, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise StudioError(f"a key point needs three finite coordinates, got {position!r}")
+        doc = self.edit(name)
+        segs = self._path(doc, name).segments
+        if not (0 <= segment < len(segs)) or not (0 <= index < len(segs[segment].points)):
+            raise StudioError(f"path {name!r} has no key point {index} in segment {segment}")
+        segs[segment].points[index] = p.tolist()
+        last = len(segs[segment].points) - 1
+        if index == last and segment + 1 < len(segs) and segs[segment + 1].points:  # not an edge's end
+            segs[segment + 1].points[0] = p.tolist()
+        if index == 0 and segment > 0 and segs[segment - 1].points:
+            segs[segment - 1].points[-1] = p.tolist()
+        normals = segs[segment].normals
+        if normals is not None and index in (0, last):
+            normals[0 if index == 0 else 1] = self.project.cell().surface_normals(p[None])[0].tolist()
+        self.commit(doc, f"move key point {index} of segment {segment}")
+
+    # -- robot -------------------------------------------------------------------------------
+
+    def set_robot(self, *, model: str | None = None, base: Any = None, tcp: Any = None, label: str = "") -> None:
+        doc = self.edit()
+        if model is not None:
+            doc.robot.model = _choice("model", model, MODELS)  # type: ignore[assignment]
+        try:
+            if base is not None:
+                doc.robot.base = np.asarray(base, dtype=np.float64).tolist()
+            if tcp is not None:
+                doc.robot.tcp = np.asarray(tcp, dtype=np.float64).tolist()
+        except ValueError as err:
+            raise StudioError(f"robot change refused: {err}") from err
+        same = doc.robot.model == self.doc.robot.model and np.allclose(doc.robot.base, self.doc.robot.base, atol=1e-8)
+        if same and np.allclose(doc.robot.tcp, self.doc.robot.tcp, atol=1e-8):
+            return  # nothing changes (a field showing the document's value again): no undo step
+        what = label or ("robot model" if model is not None else "robot base" if base is not None else "TCP")
+        try:
+            self.commit(doc, what)
+        except CadpathError as err:
+            raise StudioError(f"robot change refused: {err}") from err
