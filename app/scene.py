@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -35,7 +34,7 @@ class SceneView:
         self.path_nodes: dict[str, list[Any]] = {}
         self.frame_nodes: list[Any] = []
         self.key_nodes: list[Any] = []
-        self.keys_key: str | None = None
+        self.keys_key: Any = None
         self.edges_key: str | None = None
         self.edge_nodes: list[Any] = []
         self.gizmo: Any = None
@@ -45,6 +44,12 @@ class SceneView:
         self.failure_nodes: dict[str, Any] = {}
         self.selected_key: tuple[str, int, int] | None = None
         self.on_key_moved: Any = None
+        self.on_part_moved: Any = None
+        self.part_nodes: dict[str, Any] = {}
+        self.path_keys: dict[str, Any] = {}
+        """What each path's drawing shows (content, colouring, report, approach): redrawn when it changes."""
+        self.highlight_key: Any = None
+        self.highlight_nodes: list[Any] = []
         scene = server.scene
         scene.configure_environment_map(None)
         scene.configure_default_lights(enabled=True, cast_shadow=False)  # shadows double the render cost
@@ -58,10 +63,12 @@ class SceneView:
         doc = self.state.doc
         key = str([c.model_dump_json() for c in doc.cell])
         if key == self.cell_key:
+            self._show_parts()
             return
         for node in self.cell_nodes:
             node.remove()
         self.cell_nodes = []
+        self.part_nodes = {}
         cell = self.state.project.cell()
         for i, part_doc in enumerate(doc.cell):
             part = cell.parts[part_doc.name]
@@ -76,6 +83,7 @@ class SceneView:
             )
             handle.on_click(self.on_click)
             self.cell_nodes.append(handle)
+            self.part_nodes[part_doc.name] = handle
         for name in self.state.project.step_parts():  # exact B-rep edges, picked in the Edge mode
             brep, pose = self.state.project.brep(name), self.state.project.part_pose(name)
             pieces = [np.stack([line[:-1], line[1:]], axis=1) for line in brep.polylines(5e-4) if len(line) > 1]
@@ -93,6 +101,13 @@ class SceneView:
             )
         self.cell_key = key
         self.edges_key = None
+        self._show_parts()
+
+    def _show_parts(self) -> None:
+        for name, handle in self.part_nodes.items():
+            visible = name not in self.state.hidden
+            if handle.visible != visible:
+                handle.visible = visible
 
     # -- frames ------------------------------------------------------------------------------
 
@@ -110,21 +125,34 @@ class SceneView:
             )
             # the label is a child of the frame node and goes when the frame is removed
             self.server.scene.add_label(f"/frames/{f.name}/label", f.name, position=(0.0, 0.0, 0.02))
-        pending = self.state.pending
-        for i, p in enumerate(pending):
-            self.frame_nodes.append(
-                self.server.scene.add_icosphere(f"/pending/{i}", radius=0.004, color=(255, 60, 60), position=p.point)
-            )
+        for t, (_owner, picks) in enumerate(sorted(self.state.picks.items())):
+            for i, p in enumerate(picks):  # numbered; they go when the action is done or refused
+                node = self.server.scene.add_icosphere(
+                    f"/pending/{t}_{i}", radius=0.004, color=(255, 60, 60), position=p.point
+                )
+                self.server.scene.add_label(f"/pending/{t}_{i}/label", str(i + 1), position=(0.0, 0.0, 0.012))
+                self.frame_nodes.append(node)
 
     # -- paths -------------------------------------------------------------------------------
 
     def draw_paths(self) -> None:
+        """Draw the paths whose drawing changed (content, colouring, check, approach); remove the
+        drawings of paths that are gone."""
         names = set(self.state.path_names())
         for name in list(self.path_nodes):
-            for node in self.path_nodes.pop(name):
+            if name not in names:
+                for node in self.path_nodes.pop(name):
+                    node.remove()
+                self.path_keys.pop(name, None)
+        for p in self.state.doc.paths:
+            report = self.state.reach(p.name, compute=False) if p.segments else None
+            key = (self.state.content_key(p), self.color_mode, id(report), self.state.approach)
+            if self.path_keys.get(p.name) == key and p.name in self.path_nodes:
+                continue
+            for node in self.path_nodes.pop(p.name, []):
                 node.remove()
-        for name in names:
-            self._draw_path(name)
+            self._draw_path(p.name)
+            self.path_keys[p.name] = key
         self._draw_keys()
 
     def _draw_path(self, name: str) -> None:
@@ -171,32 +199,45 @@ class SceneView:
         )
 
     def _draw_keys(self) -> None:
+        """The selected path's key points, as one batch of spheres; a click on one selects it."""
         name = self.state.selected_path
-        key = (
-            None
-            if name is None
-            else self.state._path(self.state.doc, name).model_dump_json(include={"name", "segments"})
-        )
+        keys: list[tuple[int, int]] = []
+        points: list[list[float]] = []
+        if name is not None:
+            for si, seg in enumerate(self.state._path(self.state.doc, name).segments):
+                for ki, point in enumerate(seg.points):
+                    if si > 0 and ki == 0:
+                        continue  # a junction is drawn once, as the end of the previous segment
+                    keys.append((si, ki))
+                    points.append(point)
+        key = (name, str(points))
         if key == self.keys_key:
             return
         self.keys_key = key
         for node in self.key_nodes:
             node.remove()
         self.key_nodes = []
-        if name is None:
+        if not points:
             return
-        for p in self.state.doc.paths:
-            if p.name != name:
-                continue
-            for si, seg in enumerate(p.segments):
-                for ki, point in enumerate(seg.points):
-                    if si > 0 and ki == 0:
-                        continue  # a junction is drawn once, as the end of the previous segment
-                    handle = self.server.scene.add_icosphere(
-                        f"/keys/{si}_{ki}", radius=0.0035, color=(255, 255, 255), position=np.asarray(point)
-                    )
-                    handle.on_click(partial(self._select_key, name, si, ki))
-                    self.key_nodes.append(handle)
+        sphere = _sphere()
+        handle = self.server.scene.add_batched_meshes_simple(
+            "/keys",
+            sphere.vertices.astype(np.float32),
+            sphere.faces.astype(np.uint32),
+            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(points), 1)),
+            batched_positions=np.asarray(points, dtype=np.float32),
+            batched_colors=(255, 255, 255),
+            lod="off",
+            cast_shadow=False,
+        )
+
+        @handle.on_click
+        def _(event: Any) -> None:
+            i = getattr(event, "instance_index", None)
+            if i is not None and 0 <= i < len(keys) and name is not None:
+                self._select_key(name, keys[i][0], keys[i][1], event)
+
+        self.key_nodes.append(handle)
 
     def _select_key(self, name: str, segment: int, index: int, event: Any) -> None:
         self.selected_key = (name, segment, index)
@@ -284,6 +325,73 @@ class SceneView:
         twxyz, tpos = _wxyz_pos(tcp)
         self.server.scene.add_frame("/tcp", wxyz=twxyz, position=tpos, axes_length=0.025, axes_radius=0.0015)
 
+    # -- the station tree's selection ------------------------------------------------------------
+
+    def item_bounds(self, item: tuple[str, str] | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """The world box of a station item (part, frame or path), or None."""
+        if item is None:
+            return None
+        kind, name = item
+        if kind == "part" and name in self.state.project.cell().parts:
+            b = self.state.project.cell().parts[name].world_mesh.bounds
+            return np.asarray(b[0]), np.asarray(b[1])
+        if kind == "frame" and name in {f.name for f in self.state.doc.frames}:
+            o = self.state.project.frame_pose(name)[:3, 3]
+            return o - 0.08, o + 0.08
+        if kind == "path" and name in self.state.path_names():
+            d = self.state.derived(name)
+            if d is not None:
+                return d.targets.positions.min(axis=0), d.targets.positions.max(axis=0)
+        return None
+
+    def highlight(self, item: tuple[str, str] | None) -> None:
+        """An orange box round the chosen part or path, big axes on the chosen frame."""
+        box = self.item_bounds(item)
+        key = (item, None if box is None else (tuple(np.round(box[0], 6)), tuple(np.round(box[1], 6))))
+        if key == self.highlight_key:
+            return
+        self.highlight_key = key
+        for node in self.highlight_nodes:
+            node.remove()
+        self.highlight_nodes = []
+        if item is None or box is None:
+            return
+        if item[0] == "frame":
+            wxyz, pos = _wxyz_pos(self.state.project.frame_pose(item[1]))
+            self.highlight_nodes.append(
+                self.server.scene.add_frame("/highlight", wxyz=wxyz, position=pos, axes_length=0.12, axes_radius=0.004)
+            )
+            return
+        pad = 0.003
+        self.highlight_nodes.append(
+            self.server.scene.add_line_segments(
+                "/highlight",
+                _box_lines(box[0] - pad, box[1] + pad),
+                colors=(255, 140, 0),
+                thickness=0.0015,
+                thickness_units="world",
+            )
+        )
+
+    def part_gizmo(self, name: str) -> None:
+        """Transform controls on a part; letting go places it (one undoable edit)."""
+        pose = self.state.project.part_pose(name)
+        if self.gizmo is not None:
+            self.gizmo.remove()
+        wxyz, pos = _wxyz_pos(pose)
+        self.gizmo = self.server.scene.add_transform_controls("/gizmo", scale=0.2, wxyz=wxyz, position=pos)
+        gizmo = self.gizmo
+
+        @gizmo.on_drag_end
+        def _(_: Any) -> None:
+            from cadpath.path.orientation import matrices_from_quaternions
+
+            moved = np.eye(4)
+            moved[:3, :3] = matrices_from_quaternions(np.asarray(gizmo.wxyz)[None])[0]
+            moved[:3, 3] = np.asarray(gizmo.position)
+            if self.on_part_moved is not None:
+                self.on_part_moved(name, moved)
+
     def redraw(self) -> None:
         self.draw_cell()
         self.draw_frames()
@@ -343,3 +451,17 @@ def _load_urdf(server: viser.ViserServer, model: str, root: str = "/robot", colo
     from viser.extras import ViserUrdf
 
     return ViserUrdf(server, _urdf_model(model), root_node_name=root, mesh_color_override=color)
+
+
+def _sphere() -> Any:
+    """A small sphere for the key points (radius 3.5 mm)."""
+    import trimesh
+
+    return trimesh.creation.icosphere(subdivisions=2, radius=0.0035)
+
+
+def _box_lines(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 12 edges of a box, shape (12, 2, 3)."""
+    c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    pairs = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
+    return np.array([[c[i], c[j]] for i, j in pairs], dtype=np.float32)

@@ -75,14 +75,14 @@ def studio(tmp_path):
     shutil.copytree(ROOT / "assets" / "demo", folder)
     s = Studio(StudioState.open(folder / "project.json"), host="127.0.0.1", port=free_port())
     errors: list[str] = []
-    original = s._notify
+    original = s.notify
 
     def notify(client, title, body, color):
         if title == "Internal error":
             errors.append(body)
         original(client, title, body, color)
 
-    s._notify = notify  # type: ignore[method-assign]
+    s.notify = notify  # type: ignore[method-assign]
     s.internal_errors = errors  # type: ignore[attr-defined]
     yield s
     s.server.stop()
@@ -90,6 +90,7 @@ def studio(tmp_path):
 
 def _wait_idle(studio, timeout=120.0):
     """Wait until the callbacks queued on viser's thread pool have run."""
+    time.sleep(1.5)  # typed values are committed once their field is still (app.panels.base.SETTLE)
     done = threading.Event()
     studio.server.gui._thread_executor.submit(done.set)
     assert done.wait(timeout)
@@ -108,13 +109,13 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
     while time.time() < end:  # each client: 2 edits per second
         if k % 2:  # the robot's base (a value: the last wins)
             x = float(-400 + k)
-            a.update(studio.base_xyz, (x, 0.0, 0.0))
+            a.update(studio.robot.base_xyz, (x, 0.0, 0.0))
             last_x = x
-            b.update(studio.new_path, True)  # a new path each time: none may be lost
+            b.update(studio.station.new_path, True)  # a new path each time: none may be lost
             clicks += 1
         else:  # the seam's step: its surface-oriented targets query the cell's spatial index
-            b.update(studio.path_select, "seam")
-            a.update(studio.step_mm, 4.0 + 0.01 * k)
+            b.update(studio.station.choice, "path: seam")
+            a.update(studio.build.step_mm, 4.0 + 0.01 * k)
         k += 1
         time.sleep(0.5)
     _wait_idle(studio)
@@ -125,7 +126,7 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
     sent = 0
     while sent < 500:
         x = float(-300 - (sent % 97))
-        a.update(studio.base_xyz, (x, 0.0, 0.0))
+        a.update(studio.robot.base_xyz, (x, 0.0, 0.0))
         last_x = x
         sent += 1
         time.sleep(0.01)
@@ -176,7 +177,7 @@ def test_an_oversized_upload_is_refused_when_announced(studio):
     wait_for(lambda: len(studio.server.get_clients()) == 1, what="the client to be counted")
     start = {
         "type": "FileTransferStartUpload",
-        "source_component_uuid": studio.upload_mesh._impl.uuid,
+        "source_component_uuid": studio.files.upload_mesh._impl.uuid,
         "transfer_uuid": "t1",
         "filename": "huge.stl",
         "mime_type": "model/stl",
@@ -186,7 +187,7 @@ def test_an_oversized_upload_is_refused_when_announced(studio):
     c.ws.send(msgspec.msgpack.encode(start))
     part = {
         "type": "FileTransferPart",
-        "source_component_uuid": studio.upload_mesh._impl.uuid,
+        "source_component_uuid": studio.files.upload_mesh._impl.uuid,
         "transfer_uuid": "t1",
         "part_index": 0,
         "content": b"x" * 1000,

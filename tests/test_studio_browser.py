@@ -131,7 +131,7 @@ def test_scene_renders_with_pixels(page):
 
 
 def test_build_linear_segment_by_clicking(page, studio):
-    page.get_by_role("tab", name="Paths").click()
+    page.get_by_role("tab", name="Station").click()
     page.get_by_role("button", name="New path").click()
     wait_for(lambda: "path1" in studio.state.path_names(), what="the new path")
     page.get_by_role("tab", name="Build").click()
@@ -142,7 +142,9 @@ def test_build_linear_segment_by_clicking(page, studio):
         x, y = project_to_pixel(page, studio, f"/test/p{i}", (xy[0], xy[1], z))
         page.mouse.click(x, y)
         wait_for(
-            lambda i=i: len(studio.state.pending) == i + 1 or studio.state.derived("path1") is not None,
+            lambda i=i: (
+                sum(map(len, studio.state.picks.values())) == i + 1 or studio.state.derived("path1") is not None
+            ),
             what=f"pick {i}",
         )
     d = wait_for(lambda: studio.state.derived("path1"), what="the linear segment")
@@ -162,10 +164,12 @@ def test_check_reachability_and_scrub(page, studio):
     assert studio.state.reach("path1").ok.all()
     track = page.locator(".mantine-Slider-root").first.bounding_box()
     page.mouse.click(track["x"] + 0.6 * track["width"], track["y"] + track["height"] / 2)
-    wait_for(lambda: studio.scrub.value >= 3, what="the slider")
-    i = int(studio.scrub.value)
+    wait_for(lambda: studio.robot.scrub.value >= 3, what="the slider")
+    i = int(studio.robot.scrub.value)
     robot, _ = studio.state.robot()
-    np.testing.assert_allclose(robot.fk(studio.q_path[i])[0], studio.state.derived("path1").targets.poses[i], atol=1e-9)
+    np.testing.assert_allclose(
+        robot.fk(studio.robot.q_path[i])[0], studio.state.derived("path1").targets.poses[i], atol=1e-9
+    )
     time.sleep(0.5)
     screenshot(page, "03_reachability_scrubbed.png")
 
@@ -237,12 +241,12 @@ def test_simulation_panel_runs_and_replays(page, studio):
     assert runs["fuzzy-pi"].metrics["peak_force_n"] < runs["none"].metrics["peak_force_n"]
     page.wait_for_function("() => document.querySelectorAll('.uplot').length >= 1", timeout=20000)
     page.get_by_role("button", name="Play / pause").click()
-    wait_for(lambda: studio.replay_slider.value > 50, timeout=30, what="the replay to advance")
+    wait_for(lambda: studio.simulate.replay_slider.value > 50, timeout=30, what="the replay to advance")
     page.get_by_role("button", name="Play / pause").click()  # pause
     time.sleep(1.0)
-    k = studio.replay_slider.value
+    k = studio.simulate.replay_slider.value
     time.sleep(0.5)
-    assert studio.replay_slider.value == k  # paused
+    assert studio.simulate.replay_slider.value == k  # paused
     page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/sim/force']", timeout=10000)
     screenshot(page, "04_simulation_replay.png")
 
@@ -258,7 +262,7 @@ def test_failing_target_shows_a_ghost_robot_with_the_reason(page, studio):
     last = int(report.failing[-1])
     page.get_by_role("tab", name="Targets").click()
     choose(page, "Failing targets", f"target {last}: {report.reason[last]}")
-    wait_for(lambda: int(studio.scrub.value) == last, what="the scrub to the failing target")
+    wait_for(lambda: int(studio.robot.scrub.value) == last, what="the scrub to the failing target")
     page.wait_for_function(
         f"() => !!window.__viserMutable.nodeRefFromName['/ghost_{report.reason[last]}'] && "
         "!!window.__viserMutable.nodeRefFromName['/failure']",
@@ -285,16 +289,16 @@ def test_targets_coloured_by_chord_error(page, studio):
     choose(page, "Colour by", "chord error")
     wait_for(lambda: studio.view.color_mode == "chord error", what="the chord error colouring")
     d = studio.state.derived("seam")
-    wait_for(lambda: "max chord error" in studio.stats_md.content, what="the chord statistics")
+    wait_for(lambda: "max chord error" in studio.targets.stats_md.content, what="the chord statistics")
     # the handler sets the view's mode before it redraws the panels: wait for the legend itself
     expected = f"{float(np.max(d.chord)) * 1e3:.4f} mm"
-    wait_for(lambda: expected in studio.legend.content, what="the chord error legend")
-    xs, chord, dist = studio.plot.data
+    wait_for(lambda: expected in studio.targets.legend.content, what="the chord error legend")
+    xs, chord, dist = studio.targets.plot.data
     np.testing.assert_allclose(xs, d.targets.s * 1e3)
     np.testing.assert_allclose(chord, d.chord * 1e3)
     np.testing.assert_allclose(dist, np.abs(d.deviation) * 1e3)
     kinds = set(d.kinds)
-    assert {"linear", "arc", "nagata", "nagata (normals)"} <= kinds
+    assert {"linear", "circular", "nagata3", "nagata_normals"} <= kinds  # the build modes (cadpath.path.kinds)
     stretch_segment = d.targets.segment[1:]  # the move into a target belongs to that target's segment
     for i, kind in enumerate(d.kinds):  # every kind has its chord error (0 only on lines)
         assert bool(d.targets.chord_error[stretch_segment == i].max() > 0) == (kind != "linear")
@@ -312,12 +316,12 @@ def test_optimise_panel_runs_shows_the_map_and_applies(page, studio):
     box = page.get_by_label("Step (deg)", exact=True)
     box.fill("15")
     box.press("Enter")
-    wait_for(lambda: float(studio.opt_step.value) == 15.0, what="the step field")
+    wait_for(lambda: float(studio.optimise.opt_step.value) == 15.0, what="the step field")
     page.get_by_role("button", name="Run optimisation").click()
     wait_for(lambda: studio.state.optimization is not None and "optimised" in studio.status_text, timeout=120)
     name, result = studio.state.optimization
-    assert name == "seam" and result.feasible and "with the optimised rotation" in studio.opt_md.content
-    assert studio.opt_map.image.shape[0] == 3 * len(result.grid_deg)
+    assert name == "seam" and result.feasible and "with the optimised rotation" in studio.optimise.opt_md.content
+    assert studio.optimise.opt_map.image.shape[0] == 3 * len(result.grid_deg)
     page.get_by_role("button", name="Apply to the path").click()
     wait_for(lambda: studio.state._path(studio.state.doc, "seam").tool_rotation, what="the applied rotation")
     time.sleep(1.0)
@@ -330,7 +334,7 @@ def test_optimise_panel_runs_shows_the_map_and_applies(page, studio):
 def test_an_edge_click_on_the_step_part_builds_an_exact_path(page, studio):
     brep, pose = studio.state.project.brep("plate"), studio.state.project.part_pose("plate")
     hole = next(e for e in brep.edges if e.kind == "circle" and e.closed and e.center[2] > 0.005)  # the top rim
-    page.get_by_role("tab", name="Paths").click()
+    page.get_by_role("tab", name="Station").click()
     page.get_by_role("button", name="New path").click()
     wait_for(lambda: studio.state.selected_path not in (None, "seam", "plate_edge"), what="the new path")
     name = studio.state.selected_path
@@ -383,22 +387,22 @@ def test_timing_panel_times_the_program_and_plays_it_in_real_time(page, studio):
     page.get_by_role("button", name="Time the program").click()
     wait_for(lambda: "timed 'seam'" in studio.status_text, timeout=60, what="the timing")
     name, cycle = studio.state.timing
-    assert name == "seam" and f"cycle time **{cycle.total:.2f} s**" in studio.time_md.content
-    t, tcp, asked = studio.time_plot.data
+    assert name == "seam" and f"cycle time **{cycle.total:.2f} s**" in studio.timing.time_md.content
+    t, tcp, asked = studio.timing.time_plot.data
     np.testing.assert_allclose(t, cycle.path.t)
     assert np.max(tcp) <= asked[0] * (1 + 1e-6)
-    assert abs(float(studio.timeline.max) - round(cycle.path.duration, 2)) < 1e-9
+    assert abs(float(studio.timing.timeline.max) - round(cycle.path.duration, 2)) < 1e-9
     page.get_by_role("button", name="Play / pause program").click()
-    wait_for(lambda: float(studio.timeline.value) > 0.2, timeout=20, what="the playback to start")
-    w1, v1 = time.time(), float(studio.timeline.value)
+    wait_for(lambda: float(studio.timing.timeline.value) > 0.2, timeout=20, what="the playback to start")
+    w1, v1 = time.time(), float(studio.timing.timeline.value)
     time.sleep(2.0)
-    w2, v2 = time.time(), float(studio.timeline.value)
+    w2, v2 = time.time(), float(studio.timing.timeline.value)
     assert 0.7 <= (v2 - v1) / (w2 - w1) <= 1.3  # program time runs at wall-clock time at 1x
     page.get_by_role("button", name="Play / pause program").click()  # pause
     wait_for(lambda: not studio._playing.is_alive(), what="the pause")
-    at = float(studio.timeline.value)
+    at = float(studio.timing.timeline.value)
     time.sleep(0.5)
-    assert float(studio.timeline.value) == at  # paused
+    assert float(studio.timing.timeline.value) == at  # paused
     q, k = studio.state.timed_joints(at)
     assert cycle.path.t[k] <= at + 1e-9
     robot, _ = studio.state.robot()
@@ -423,16 +427,15 @@ def test_base_placement_heat_map_and_a_pin_clicked_on_the_map(page, studio):
     page.get_by_role("button", name="Move the robot there").click()
     wait_for(lambda: "robot moved to" in studio.status_text, what="the robot to move")
     np.testing.assert_allclose(studio.state.doc.robot.base, result.base, atol=1e-12)
-    np.testing.assert_allclose(np.asarray(studio.base_xyz.value) / 1e3, result.base[:3, 3], atol=1e-6)
+    np.testing.assert_allclose(np.asarray(studio.robot.base_xyz.value) / 1e3, result.base[:3, 3], atol=1e-6)
     for c in studio.server.get_clients().values():  # from above
         c.camera.position = (0.2, -1.0, 1.1)
         c.camera.look_at = (0.1, 0.0, 0.0)
     page.mouse.move(700, 880)
     time.sleep(3.0)
     screenshot(page, "10_base_placement.png")
-    import json as _json
 
-    hist = [np.asarray(_json.loads(h)["robot"]["base"])[:2, 3].tolist() for h in studio.state.history[-4:]]
+    hist = [np.asarray(doc.robot.base)[:2, 3].tolist() for _, doc in studio.state.history[-4:]]
     with studio.state.lock:
         studio.state.undo()
     assert np.allclose(studio.state.doc.robot.base, before, atol=1e-12), (hist, result.base[:2, 3], result.yaw_deg)
@@ -440,14 +443,14 @@ def test_base_placement_heat_map_and_a_pin_clicked_on_the_map(page, studio):
     box = page.get_by_label("Step (deg)", exact=True)
     box.fill("15")
     box.press("Enter")
-    wait_for(lambda: float(studio.opt_step.value) == 15.0, what="the step field")
+    wait_for(lambda: float(studio.optimise.opt_step.value) == 15.0, what="the step field")
     page.get_by_role("button", name="Run optimisation").click()
     wait_for(lambda: "optimised 'seam'" in studio.status_text, timeout=120, what="the optimisation")
     _, first = studio.state.optimization
     page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/opt_map']", timeout=10000)
     grid = np.asarray(first.grid_deg)
     target, j = 40, int(np.argmin(np.abs(grid - 90.0)))
-    (cx, cy, cz), (w, h) = studio.MAP_CENTRE, studio.MAP_SIZE
+    (cx, cy, cz), (w, h) = studio.optimise.MAP_CENTRE, studio.optimise.MAP_SIZE
     n = len(first.angles_deg)
     point = (cx - w / 2 + (target + 0.5) / n * w, cy, cz - h / 2 + (j + 0.5) / len(grid) * h)
     for c in studio.server.get_clients().values():

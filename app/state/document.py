@@ -30,6 +30,15 @@ class StudioError(CadpathError, ValueError):
     """An action the studio refuses; the message says why and what to do."""
 
 
+def _path_copy(path: PathDoc) -> PathDoc:
+    return path.model_copy(
+        update={
+            "segments": [s.model_copy() for s in path.segments],
+            "tool_rotation": None if path.tool_rotation is None else [list(k) for k in path.tool_rotation],
+        }
+    )
+
+
 class DocumentState:
     """The project document with its history; the other parts of the state build on it."""
 
@@ -67,14 +76,17 @@ class DocumentState:
 
     def edit(self, *paths: str) -> ProjectDoc:
         """A copy of the document to change: cell, frames, robot and the named paths are copies,
-        the other paths are shared with the current version (change only those named)."""
+        the other paths are shared with the current version (change only those named).
+
+        The named paths' segments are copied one level deep: assign their fields (``seg.step =
+        ...``, ``seg.points = [...]``), never change their lists in place."""
         doc = self.doc
         return doc.model_copy(
             update={
                 "cell": [c.model_copy(deep=True) for c in doc.cell],
                 "frames": [f.model_copy(deep=True) for f in doc.frames],
                 "robot": doc.robot.model_copy(deep=True),
-                "paths": [p.model_copy(deep=True) if p.name in paths else p for p in doc.paths],
+                "paths": [_path_copy(p) if p.name in paths else p for p in doc.paths],
             }
         )
 

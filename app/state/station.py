@@ -422,15 +422,21 @@ class Station:
         segs = self._path(doc, name).segments
         if not (0 <= segment < len(segs)) or not (0 <= index < len(segs[segment].points)):
             raise StudioError(f"path {name!r} has no key point {index} in segment {segment}")
-        segs[segment].points[index] = p.tolist()
-        last = len(segs[segment].points) - 1
+
+        def moved(points: list[list[float]], i: int) -> list[list[float]]:  # a new list: versions share the old
+            return [p.tolist() if j == i else q for j, q in enumerate(points)]
+
+        seg = segs[segment]
+        seg.points = moved(seg.points, index)
+        last = len(seg.points) - 1
         if index == last and segment + 1 < len(segs) and segs[segment + 1].points:  # not an edge's end
-            segs[segment + 1].points[0] = p.tolist()
+            segs[segment + 1].points = moved(segs[segment + 1].points, 0)
         if index == 0 and segment > 0 and segs[segment - 1].points:
-            segs[segment - 1].points[-1] = p.tolist()
-        normals = segs[segment].normals
-        if normals is not None and index in (0, last):
-            normals[0 if index == 0 else 1] = self.project.cell().surface_normals(p[None])[0].tolist()
+            segs[segment - 1].points = moved(segs[segment - 1].points, len(segs[segment - 1].points) - 1)
+        if seg.normals is not None and index in (0, last):
+            normal = self.project.cell().surface_normals(p[None])[0]
+            end = 0 if index == 0 else 1
+            seg.normals = [normal.tolist() if j == end else n for j, n in enumerate(seg.normals)]
         self.commit(doc, f"move key point {index} of segment {segment}")
 
     # -- robot -------------------------------------------------------------------------------

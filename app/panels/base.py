@@ -1,0 +1,143 @@
+"""What every panel shares: the studio it belongs to, and fields bound to the document.
+
+A bound field shows a value read from the state and writes an edit back through the state. viser's
+inputs send every key press and report neither Enter nor leaving the field, so a typed value is
+committed once the field has been still for :data:`SETTLE` seconds (pressing Enter or leaving the
+field is such a pause): one edit, one undo step, however many keys it took. A value the state
+refuses is taken back (the field shows the document's value again) and the reason goes to the
+status line and a notification. After every change of the document, from any tab or by undo, each
+field that is not being typed in shows the document's value.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from app.studio import Studio
+
+#: A typed value is committed when its field has been still this long [s].
+SETTLE = 0.6
+
+
+class Panel:
+    """A tab of the studio."""
+
+    def __init__(self, studio: Studio) -> None:
+        self.studio = studio
+        self.state = studio.state
+        self.fields: list[Bound] = []
+
+    def bind(
+        self,
+        handle: Any,
+        read: Callable[[], Any],
+        write: Callable[[Any], str | None],
+        *,
+        typed: bool = True,
+    ) -> Any:
+        """Bind ``handle`` to the document; ``write`` returns the status text (or None)."""
+        self.fields.append(Bound(self.studio, handle, read, write, SETTLE if typed else 0.0))
+        return handle
+
+    def sync(self) -> None:
+        for f in self.fields:
+            f.sync()
+
+    def set_options(self, handle: Any, options: tuple[str, ...]) -> None:
+        """New options for a dropdown; viser's reset of its value to the first is not an edit."""
+        if tuple(handle.options) == tuple(options):
+            return
+        bound = next((f for f in self.fields if f.handle is handle), None)
+        if bound is None:
+            handle.options = options
+            return
+        bound.syncing = True
+        try:
+            handle.options = options
+        finally:
+            bound.syncing = False
+        bound.show(bound.read())
+
+    def refresh(self) -> None:
+        """Show the state (called after every change, under the state's lock)."""
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) or isinstance(b, float):
+        try:
+            return abs(float(a) - float(b)) <= 1e-9 * max(1.0, abs(float(a)))
+        except (TypeError, ValueError):
+            return False
+    return bool(a == b)
+
+
+class Bound:
+    """One field bound to the document (see the module's docstring)."""
+
+    def __init__(
+        self, studio: Studio, handle: Any, read: Callable[[], Any], write: Callable[[Any], Any], settle: float
+    ):
+        self.studio, self.handle, self.read, self.write, self.settle = studio, handle, read, write, settle
+        self.syncing = False
+        self.timer: threading.Timer | None = None
+        self.client: Any = None
+        self.last: Any = handle.value
+        """The value the field last showed or committed: sent again (leaving the field), it is no edit."""
+        handle.on_update(self._changed)
+
+    def _changed(self, event: Any) -> None:
+        if self.syncing:
+            return
+        if _same(self.handle.value, self.last) and not self.busy():
+            return
+        self.client = getattr(event, "client", None)
+        if self.timer is not None:
+            self.timer.cancel()
+        if self.settle <= 0:
+            self.timer = None
+            self._commit()
+            return
+        self.timer = threading.Timer(self.settle, self._commit)
+        self.timer.daemon = True
+        self.timer.start()
+
+    def busy(self) -> bool:
+        """Typed in and not committed yet."""
+        return self.timer is not None and self.timer.is_alive()
+
+    def _commit(self) -> None:
+        studio = self.studio
+        with studio.state.lock:
+            self.timer = None
+            value = self.handle.value
+            try:
+                if _same(value, self.read()):
+                    self.last = value
+                    return
+                text = self.write(value)
+                self.last = value
+            except Exception as err:
+                self.show(self.read())
+                studio.report(err, self.client)
+                return
+            if text:
+                studio.set_status(text)
+
+    def show(self, value: Any) -> None:
+        self.last = value
+        if _same(self.handle.value, value):
+            return
+        self.syncing = True  # the setter may run the callback at once: not an edit
+        try:
+            self.handle.value = value
+        finally:
+            self.syncing = False
+
+    def sync(self) -> None:
+        if not self.busy():
+            self.show(self.read())

@@ -1,0 +1,93 @@
+"""The Export tab: the program's format, frame, speeds, approach, home, tool and calibration."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from app.panels.base import Panel
+from app.state import StudioError
+from cadpath.export import ExportOptions
+from cadpath.export.calibration import parse_joints, parse_taught
+from cadpath.options import ARCS, ROTATIONS, TABLE_UNITS
+
+
+class ExportPanel(Panel):
+    def __init__(self, studio: Any) -> None:
+        super().__init__(studio)
+        gui, g = studio.server.gui, studio.guard
+        from cadpath.export import formats
+
+        self.export_format = gui.add_dropdown("Format", tuple(formats()), initial_value="urscript")
+        self.export_frame = gui.add_dropdown(
+            "Frame", ("(path's frame)", *[f.name for f in self.state.doc.frames], "world")
+        )
+        self.export_speed = gui.add_number("Speed (mm/s)", initial_value=50.0, min=0.1, max=5000.0, step=1.0)
+        self.export_blend = gui.add_number("Blend radius (mm)", initial_value=2.0, min=0.0, max=100.0, step=0.1)
+        self.export_units = gui.add_dropdown("Table units", TABLE_UNITS, initial_value="mm")
+        self.export_rotation = gui.add_dropdown("Table rotation", ROTATIONS)
+        self.export_approach = self.bind(
+            gui.add_number("Approach / retract (mm)", initial_value=20.0, step=1.0),
+            lambda: round(self.state.approach * 1e3, 6),
+            self._set_approach,
+        )
+        self.export_arcs = gui.add_dropdown("Arcs", ARCS, initial_value="circular")
+        self.export_home = gui.add_text("Home joints (deg)", initial_value="", hint="j1,...,j6; empty: no home")
+        self.export_payload = gui.add_number("Tool mass (kg)", initial_value=1.0, min=0.0, max=100.0, step=0.1)
+        self.export_force = gui.add_checkbox("Export unreachable targets too", initial_value=False)
+        self.export_timed = gui.add_checkbox(
+            "Timed speeds",
+            initial_value=False,
+            hint="each move at the speed the robot holds under its joint limits",
+        )
+        self.export_taught = gui.add_text(
+            "Taught frame points (mm)",
+            initial_value="",
+            hint="x,y,z; x,y,z; x,y,z in the robot base frame; empty: the CAD frame",
+        )
+        self.export_button = gui.add_button("Download program")
+        self.export_md = gui.add_markdown("Targets are written in the chosen work frame.")
+        self.export_button.on_click(g(self._on_export))
+
+    def _on_export(self, event: Any) -> None:
+        choice = self.export_frame.value
+        frame = None if choice == "(path's frame)" else choice
+        name = self.studio.selected()
+        home = self.export_home.value.strip()
+        options = ExportOptions(
+            fmt=self.export_format.value,
+            path=name,
+            frame=frame,
+            speed=float(self.export_speed.value) / 1000.0,
+            blend=float(self.export_blend.value) / 1000.0,
+            approach=self.state.approach,
+            arcs=self.export_arcs.value,
+            home_deg=parse_joints(home) if home else None,
+            payload=float(self.export_payload.value),
+            force=bool(self.export_force.value),
+            timed_speeds=bool(self.export_timed.value),
+            units=self.export_units.value,
+            rotation=self.export_rotation.value,
+            taught_mm=parse_taught(self.export_taught.value) if self.export_taught.value.strip() else None,
+        )
+        files = self.state.export_files(options)
+        for filename, text in files:
+            event.client.send_file_download(filename, text.encode("utf-8"), save_immediately=True)
+        self.export_md.content = (
+            "Wrote "
+            + ", ".join(f"`{f}`" for f, _ in files)
+            + (f"  \n{self.state.calibration_report}" if self.state.calibration_report else "")
+        )
+        self.studio.set_status(f"exported {name!r} as {self.export_format.value}")
+
+    def _set_approach(self, value: Any) -> str:
+        mm = float(value)
+        if not 0.0 <= mm <= 1000.0:
+            raise StudioError(f"approach distance must be between 0 and 1000 mm, got {mm:g}")
+        self.state.approach = mm / 1000.0
+        self.studio.view.draw_paths()
+        return f"approach / retract {mm:g} mm"
+
+    def refresh(self) -> None:
+        frames = ("(path's frame)", *[f.name for f in self.state.doc.frames], "world")
+        if tuple(self.export_frame.options) != frames:
+            self.export_frame.options = frames

@@ -1,0 +1,96 @@
+"""The File tab: save (a copy of the demo asks for a name in the working folder), save as,
+download, open a project, add a mesh to the cell (with a units check), and the offer to restore
+unsaved work."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from app.panels.base import Panel
+from cadpath.options import UNITS
+
+
+class FilesPanel(Panel):
+    def __init__(self, studio: Any) -> None:
+        super().__init__(studio)
+        gui, g, state = studio.server.gui, studio.guard, self.state
+        self.where = gui.add_markdown("")
+        save = gui.add_button("Save")
+        save.on_click(g(lambda e: self._saved(state.save())))
+        self.save_as_text = gui.add_text("Save as (file name)", initial_value="")
+        save_as = gui.add_button("Save as")
+        save_as.on_click(g(lambda e: self._saved(state.save(self.save_as_text.value.strip() or None))))
+        download = gui.add_button("Download project")
+
+        @download.on_click
+        @g
+        def _(event: Any) -> None:
+            name = state.project.path.name if state.project.path else "project.json"
+            event.client.send_file_download(name, state.project_json().encode("utf-8"), save_immediately=True)
+
+        self.upload_project = gui.add_upload_button("Open project (JSON)", mime_type="application/json")
+
+        @self.upload_project.on_upload
+        @g
+        def _(event: Any) -> None:
+            up = self.upload_project.value
+            state.load_json(up.content.decode("utf-8", errors="replace"), up.name)
+            self.studio.set_status(f"opened {up.name}")
+
+        self.mesh_units = gui.add_dropdown("Mesh units", UNITS, initial_value="mm")
+        self.upload_mesh = gui.add_upload_button("Add mesh to cell", mime_type="*/*")
+
+        @self.upload_mesh.on_upload
+        @g
+        def _(event: Any) -> None:
+            up = self.upload_mesh.value
+            part, warning = state.add_mesh(up.name, up.content, self.mesh_units.value)
+            self.studio.set_status(
+                f"added {up.name} to the cell as {part!r}" + (f"; warning: {warning}" if warning else "")
+            )
+            if warning:
+                self.studio.warn(warning, getattr(event, "client", None))
+
+        self.file_md = gui.add_markdown("")
+
+    def _saved(self, path: Path) -> None:
+        self.studio.set_status(f"saved {path.name}")
+        self.file_md.content = f"Saved to `{path}`"
+
+    def refresh(self) -> None:
+        state = self.state
+        if state.save_folder is not None:
+            text = f"A copy of the bundled demo: **Save as** writes it, with its meshes, into `{state.save_folder}`."
+        elif state.project.path is None:
+            text = "Not saved yet: type a file name and use **Save as**."
+        else:
+            text = f"Project file: `{state.project.path}`"
+        if self.where.content != text:
+            self.where.content = text
+
+    def offer_recovery(self, client: Any) -> None:
+        """Ask a new tab whether to restore unsaved work found at start (nothing is overwritten first)."""
+        state = self.state
+        if state.offered_recovery is None:
+            return
+        with client.gui.add_modal("Unsaved work found") as modal:
+            client.gui.add_markdown(
+                f"Restore unsaved work from **{state.recovery_time()}**? It was autosaved to "
+                f"`{state.offered_recovery.name}` after the project was last saved."
+            )
+            restore = client.gui.add_button("Restore unsaved work")
+            discard = client.gui.add_button("Discard it")
+
+        def choose(keep: bool) -> Callable[[Any], None]:
+            def _(event: Any) -> None:
+                if state.offered_recovery is not None:
+                    state.resolve_recovery(keep)
+                    self.studio.set_status("restored the unsaved work" if keep else "discarded the unsaved work")
+                modal.close()
+
+            return _
+
+        restore.on_click(self.studio.guard(choose(True)))
+        discard.on_click(self.studio.guard(choose(False)))

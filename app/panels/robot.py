@@ -1,0 +1,157 @@
+"""The Robot tab: model, base and TCP (bound to the document), IK configuration pins, the
+reachability check and the robot at a chosen target."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from app.panels.base import Panel
+from app.state import StudioError
+from cadpath.options import MODELS
+
+SIGNS = {"free": 0, "+": 1, "-": -1}
+
+
+class RobotPanel(Panel):
+    def __init__(self, studio: Any) -> None:
+        super().__init__(studio)
+        gui, g, state = studio.server.gui, studio.guard, self.state
+        self.q_path: np.ndarray | None = None
+        self.model = self.bind(
+            gui.add_dropdown("Model", MODELS, initial_value=state.doc.robot.model),
+            lambda: state.doc.robot.model,
+            self._set_model,
+            typed=False,
+        )
+        self.base_xyz = self.bind(
+            gui.add_vector3("Base x y z (mm)", initial_value=self._base_xyz(), step=1.0),
+            self._base_xyz,
+            self._set_base_xyz,
+        )
+        self.base_yaw = self.bind(
+            gui.add_number("Base yaw (deg)", initial_value=self._base_yaw(), step=1.0),
+            self._base_yaw,
+            self._set_base_yaw,
+        )
+        self.tcp_z = self.bind(
+            gui.add_number("TCP length (mm)", initial_value=self._tcp_z(), step=1.0),
+            self._tcp_z,
+            self._set_tcp_z,
+        )
+        self.pins = [
+            gui.add_dropdown(label, tuple(SIGNS), initial_value="free") for label in ("Shoulder", "Elbow", "Wrist")
+        ]
+
+        def pin(event: Any) -> None:
+            shoulder, elbow, wrist = (SIGNS[p.value] for p in self.pins)
+            state.set_config(shoulder, wrist, elbow)
+
+        for p in self.pins:
+            p.on_update(g(pin))
+        check = gui.add_button("Check reachability")
+
+        @check.on_click
+        @g
+        def _(event: Any) -> None:
+            name = self.studio.selected()
+            report = state.reach(name)
+            if report is None:
+                raise StudioError(f"path {name!r} has no targets to check")
+            self.studio.targets.color_mode.value = "reachability"
+            self.studio.view.color_mode = "reachability"
+            self.studio.refresh()
+            self.studio.set_status(f"reachability of {name!r}: {report.fraction * 100:.1f} % of {len(report)} targets")
+
+        self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
+        self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
+
+        @self.scrub.on_update
+        @g
+        def _(event: Any) -> None:
+            if self.q_path is not None and len(self.q_path):
+                self.show_target(int(np.clip(self.scrub.value, 0, len(self.q_path) - 1)))
+
+        self.reach_md = gui.add_markdown("Not checked yet.")
+
+    # -- the document's robot, in the fields' units ------------------------------------------------
+
+    def _base(self) -> np.ndarray:
+        return np.asarray(self.state.doc.robot.base, dtype=np.float64)
+
+    def _base_xyz(self) -> tuple[float, float, float]:
+        x, y, z = (round(float(v) * 1e3, 6) for v in self._base()[:3, 3])
+        return (x, y, z)
+
+    def _base_yaw(self) -> float:
+        b = self._base()
+        return round(float(np.degrees(np.arctan2(b[1, 0], b[0, 0]))), 6)
+
+    def _tcp_z(self) -> float:
+        return round(float(np.asarray(self.state.doc.robot.tcp)[2, 3]) * 1e3, 6)
+
+    def _set_model(self, model: str) -> str:
+        self.state.set_robot(model=model)
+        return f"robot model: {model}"
+
+    def _set_base_xyz(self, value: Any) -> str:
+        xyz = np.asarray(value, dtype=np.float64)
+        if xyz.shape != (3,) or not np.all(np.isfinite(xyz)):
+            raise StudioError(f"the base position takes three finite numbers in mm, got {value!r}")
+        base = self._base().copy()
+        base[:3, 3] = xyz / 1e3
+        self.state.set_robot(base=base, label="robot base x y z")
+        return f"robot base at {tuple(round(float(v), 3) for v in xyz)} mm (undo to go back)"
+
+    def _set_base_yaw(self, value: Any) -> str:
+        yaw = float(value)
+        if not (np.isfinite(yaw) and abs(yaw) <= 360.0):
+            raise StudioError(f"the base yaw must be within +-360 deg, got {value!r}")
+        base = self._base().copy()
+        c, s = np.cos(np.radians(yaw)), np.sin(np.radians(yaw))
+        base[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+        self.state.set_robot(base=base, label="robot base yaw")
+        return f"robot base yaw {yaw:g} deg (undo to go back)"
+
+    def _set_tcp_z(self, value: Any) -> str:
+        z = float(value)
+        if not (np.isfinite(z) and 0.0 <= z <= 2000.0):
+            raise StudioError(f"the TCP length must be between 0 and 2000 mm, got {value!r}")
+        tcp = np.asarray(self.state.doc.robot.tcp, dtype=np.float64).copy()
+        tcp[2, 3] = z / 1e3
+        self.state.set_robot(tcp=tcp, label="TCP length")
+        return f"TCP length {z:g} mm"
+
+    # -- the robot at a target ---------------------------------------------------------------------
+
+    def show_target(self, i: int, move_slider: bool = False) -> None:
+        """The robot at target i: solid where the target is ok, ghosted in the reason's colour where not."""
+        name = self.state.selected_path
+        if name is None:
+            return
+        report = self.state.reach(name, compute=False)
+        if report is None or i >= len(report):
+            return
+        if move_slider:
+            self.scrub.value = i
+        failure = None
+        if not report.ok[i]:
+            d = self.state.derived(name)
+            target = d.targets.positions[i] if d is not None else np.zeros(3)
+            failure = (str(report.reason[i]), f"target {i}: {report.reason[i]}", target)
+            self.studio.set_status(f"target {i}: {report.reason[i]}: {report.detail[i]}")
+        self.studio.view.draw_robot(report.q[i], failure)
+
+    def refresh(self) -> None:
+        name = self.state.selected_path
+        report = self.state.reach(name, compute=False) if name is not None else None
+        if report is None:
+            self.reach_md.content = "Not checked yet."
+            self.q_path = None
+            self.studio.view.draw_robot(None)
+            return
+        self.q_path = report.q
+        self.scrub.max = max(1, len(report) - 1)
+        self.show_target(int(np.clip(self.scrub.value, 0, len(report) - 1)))
+        self.reach_md.content = report.summary(max_rows=15).replace("\n", "  \n")

@@ -1,0 +1,262 @@
+"""The Station tab: the tree of the cell's parts, the work frames and the paths, and what can be
+done to each (show or hide, rename, place, change units, delete; re-teach; frame, order,
+duplicate, reverse). Choosing an item highlights it in the scene."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from app.panels.base import Panel
+from app.state import StudioError
+from cadpath.options import UNITS
+
+KINDS = ("part", "frame", "path")
+WORLD = "(world)"
+
+
+def _euler_zyx(pose: Any) -> tuple[float, float, float]:
+    z, y, x = Rotation.from_matrix(np.asarray(pose, dtype=np.float64)[:3, :3]).as_euler("ZYX", degrees=True)
+    return (round(float(z), 6), round(float(y), 6), round(float(x), 6))
+
+
+class StationPanel(Panel):
+    def __init__(self, studio: Any) -> None:
+        super().__init__(studio)
+        gui, g, state = studio.server.gui, studio.guard, self.state
+        self.item: tuple[str, str] | None = None
+        self._setting = False
+        self.tree = gui.add_markdown("")
+        self.choice = gui.add_dropdown("Item", ("(none)",))
+
+        @self.choice.on_update
+        @g
+        def _(event: Any) -> None:
+            value = str(self.choice.value)
+            if self._setting or ": " not in value:  # the panel's own update (options changed)
+                return
+            kind, name = value.split(": ", 1)
+            self.item = (kind, name)
+            if kind == "path" and name != state.selected_path:
+                state.select(name)
+            else:
+                self.studio.refresh()
+
+        self.name = self.bind(gui.add_text("Name", initial_value=""), self._item_name, self._rename)
+        # parts
+        self.visible = gui.add_checkbox("Visible", initial_value=True)
+
+        @self.visible.on_update
+        @g
+        def _(event: Any) -> None:
+            if self._kind() == "part" and self.visible.value != (self._name() not in state.hidden):
+                state.set_part_visible(self._name(), bool(self.visible.value))
+
+        self.units = self.bind(
+            gui.add_dropdown("Units of the file", UNITS, initial_value="m"),
+            lambda: self._part().units if self._part() is not None else "m",
+            self._set_units,
+            typed=False,
+        )
+        self.position = self.bind(
+            gui.add_vector3("Position (mm)", initial_value=(0.0, 0.0, 0.0), step=1.0),
+            lambda: tuple(round(float(v) * 1e3, 6) for v in self._pose()[:3, 3]),
+            lambda v: self._place(position=np.asarray(v, dtype=np.float64) / 1e3),
+        )
+        self.rotation = self.bind(
+            gui.add_vector3("Rotation z y x (deg)", initial_value=(0.0, 0.0, 0.0), step=1.0),
+            lambda: _euler_zyx(self._pose()),
+            lambda v: self._place(zyx=np.asarray(v, dtype=np.float64)),
+        )
+        self.gizmo = gui.add_button("Move with the gizmo")
+        self.gizmo.on_click(g(lambda e: self.studio.view.part_gizmo(self._name())))
+        self.delete_part = gui.add_button("Delete part")
+        self.delete_part.on_click(g(lambda e: self._delete_part()))
+        # frames
+        self.reteach = gui.add_button("Re-teach (pick three points)")
+        self.reteach.on_click(g(lambda e: state.set_mode("frame", reteach=self._name())))
+        self.delete_frame = gui.add_button("Delete frame")
+
+        @self.delete_frame.on_click
+        @g
+        def _(event: Any) -> None:
+            moved = state.delete_frame(self._name())
+            self.studio.set_status(
+                f"deleted frame {self._name()!r}" + (f"; now in world: {', '.join(moved)}" if moved else "")
+            )
+
+        # paths
+        self.frame = self.bind(
+            gui.add_dropdown("Work frame", (WORLD,), initial_value=WORLD),
+            lambda: (self._path().frame or WORLD) if self._path() is not None else WORLD,
+            self._set_frame,
+            typed=False,
+        )
+        self.up = gui.add_button("Move path up")
+        self.up.on_click(g(lambda e: self._path_action(state.move_path, -1)))
+        self.down = gui.add_button("Move path down")
+        self.down.on_click(g(lambda e: self._path_action(state.move_path, 1)))
+        self.duplicate = gui.add_button("Duplicate path")
+        self.duplicate.on_click(g(lambda e: self._select(state.duplicate_path(self._name()))))
+        self.reverse = gui.add_button("Reverse path")
+        self.reverse.on_click(g(lambda e: self._path_action(state.reverse_path)))
+        self.delete_path = gui.add_button("Delete path")
+        self.delete_path.on_click(g(lambda e: self._path_action(state.delete_path)))
+        self.new_path = gui.add_button("New path")
+        self.new_path.on_click(g(lambda e: self._select(state.new_path())))
+        self.segments_md = gui.add_markdown("")
+        self.by_kind = {
+            "part": (self.visible, self.units, self.position, self.rotation, self.gizmo, self.delete_part),
+            "frame": (self.reteach, self.delete_frame),
+            "path": (self.frame, self.up, self.down, self.duplicate, self.reverse, self.delete_path),
+        }
+
+    # -- the chosen item -------------------------------------------------------------------------
+
+    def _items(self) -> list[tuple[str, str]]:
+        doc = self.state.doc
+        return (
+            [("part", c.name) for c in doc.cell]
+            + [("frame", f.name) for f in doc.frames]
+            + [("path", p.name) for p in doc.paths]
+        )
+
+    def _kind(self) -> str | None:
+        return self.item[0] if self.item else None
+
+    def _name(self) -> str:
+        if self.item is None:
+            raise StudioError("choose an item of the station first")
+        return self.item[1]
+
+    def _item_name(self) -> str:
+        return self.item[1] if self.item else ""
+
+    def _part(self) -> Any:
+        if self._kind() != "part":
+            return None
+        return next((c for c in self.state.doc.cell if c.name == self._name()), None)
+
+    def _path(self) -> Any:
+        if self._kind() != "path":
+            return None
+        return next((p for p in self.state.doc.paths if p.name == self._name()), None)
+
+    def _pose(self) -> np.ndarray:
+        part = self._part()
+        return np.asarray(part.pose if part is not None else np.eye(4), dtype=np.float64)
+
+    def _select(self, name: str) -> None:
+        self.item = ("path", name)
+        self.studio.set_status(f"path {name!r} selected")
+        self.studio.refresh()
+
+    def _delete_part(self) -> None:
+        name = self._name()
+        self.state.delete_part(name)
+        self.studio.set_status(f"part {name!r} deleted (undo to bring it back)")
+
+    def _set_frame(self, frame: str) -> str:
+        self._path_action(self.state.set_path_frame, None if frame == WORLD else frame)
+        return f"path {self._name()!r} is in frame {frame}"
+
+    def _path_action(self, action: Any, *args: Any) -> None:
+        if self._kind() != "path":
+            raise StudioError("choose a path in the Item list first")
+        action(self._name(), *args)
+
+    # -- edits -----------------------------------------------------------------------------------
+
+    def _rename(self, new: str) -> str:
+        kind, old = self.item or ("", "")
+        rename = {"part": self.state.rename_part, "frame": self.state.rename_frame, "path": self.state.rename_path}
+        if kind not in rename:
+            raise StudioError("choose an item of the station first")
+        self.item = (kind, new.strip())
+        try:
+            rename[kind](old, new)
+        except Exception:
+            self.item = (kind, old)
+            raise
+        return f"renamed {kind} {old!r} to {new.strip()!r}"
+
+    def _set_units(self, units: str) -> str:
+        warning = self.state.set_part_units(self._name(), units)
+        if warning:
+            self.studio.warn(warning)
+        return f"units of {self._name()!r}: {units}" + (f"; warning: {warning}" if warning else "")
+
+    def _place(self, position: Any = None, zyx: Any = None) -> str:
+        if self._kind() != "part":
+            raise StudioError("choose a part in the Item list first")
+        pose = self._pose().copy()
+        if position is not None:
+            pose[:3, 3] = position
+        if zyx is not None:
+            pose[:3, :3] = Rotation.from_euler("ZYX", zyx, degrees=True).as_matrix()
+        self.state.set_part_pose(self._name(), pose)
+        return f"placed {self._name()!r} (undo to go back)"
+
+    # -- refresh ---------------------------------------------------------------------------------
+
+    def refresh(self) -> None:
+        state = self.state
+        items = self._items()
+        selected = state.selected_path
+        if self.item not in items or (self._kind() == "path" and selected and self.item != ("path", selected)):
+            self.item = ("path", selected) if selected else (items[0] if items else None)
+        options = tuple(f"{k}: {n}" for k, n in items) or ("(none)",)
+        shown = f"{self.item[0]}: {self.item[1]}" if self.item else "(none)"
+        self._setting = True  # viser's setters may run the callback at once
+        try:
+            if tuple(self.choice.options) != options:
+                self.choice.options = options
+            if self.choice.value != shown:
+                self.choice.value = shown
+        finally:
+            self._setting = False
+        frames = (WORLD, *[f.name for f in state.doc.frames])
+        self.set_options(self.frame, frames)
+        for kind, handles in self.by_kind.items():
+            for h in handles:
+                h.visible = kind == self._kind()
+        if self._kind() == "part":
+            self.visible.value = self._name() not in state.hidden
+        self.sync()
+        self.studio.view.highlight(self.item)
+        self._tree_text()
+        self._segments_text(selected)
+
+    def _tree_text(self) -> None:
+        doc = self.state.doc
+        lines = ["**Station**", ""]
+        for c in doc.cell:
+            hidden = " (hidden)" if c.name in self.state.hidden else ""
+            lines.append(f"- part **{c.name}** ({c.mesh.rsplit('/', 1)[-1]}, {c.units}){hidden}")
+        for f in doc.frames:
+            users = [p.name for p in doc.paths if p.frame == f.name]
+            lines.append(f"- frame **{f.name}**" + (f" (paths {', '.join(users)})" if users else ""))
+        for p in doc.paths:
+            lines.append(f"- path **{p.name}**: {len(p.segments)} segments, frame {p.frame or 'world'}")
+        text = "\n".join(lines)
+        if self.tree.content != text:
+            self.tree.content = text
+
+    def _segments_text(self, name: str | None) -> None:
+        if name is None:
+            text = "No path. Choose a mode and click on the cell, or 'New path'."
+        else:
+            path = self.state._path(self.state.doc, name)
+            lines = [f"**{name}** (frame {path.frame or 'world'})", ""]
+            for i, s in enumerate(path.segments[:50]):
+                extra = " from surface normals" if s.normals is not None else ""
+                if s.kind == "edge":
+                    extra = f" {s.edge} of {s.part}{' (reversed)' if s.reverse else ''}, face {s.face if s.face is not None else 'planar'}"
+                lines.append(f"{i}. {s.kind}{extra}, k = {s.step * 1e3:.2f} mm, {s.spacing}, {s.orientation}")
+            if len(path.segments) > 50:
+                lines.append(f"... and {len(path.segments) - 50} more")
+            text = "\n".join(lines) if path.segments else f"**{name}**: no segments yet."
+        if self.segments_md.content != text:
+            self.segments_md.content = text

@@ -1,0 +1,140 @@
+"""Benchmark: the studio's latency at size, and the demo's first frame in the browser.
+
+Run: ``python benchmarks/bench_editor.py [--edits N] [--no-browser]``.
+
+1. A step edit on one path of a project of 1,000 and of 10,000 linear segments (20 paths of 50 or
+   500 segments, 10 mm each, k = 5 mm): the time from the edit (``set_segment_options``, what
+   the Step field commits) to every scene handle and panel updated, in an in-process studio
+   (viser queues the updates to the websocket when the call returns). Goals: 100 ms and 300 ms.
+   The baseline measured in the same run is the same edit derived from scratch: the whole
+   document validated, every path discretized and its deviation measured (what each edit cost
+   before results were kept per path content).
+2. The demo's first rendered frame in headless Debian Chromium with software WebGL: from opening
+   the page to the first frame with the cell drawn. Goal: 3 s. The baseline is the first frame of
+   an empty viser server in the same browser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from app.state import StudioState  # noqa: E402
+from app.state.results import _derive  # noqa: E402
+from app.studio import Studio  # noqa: E402
+from cadpath.project import Project, dump_project, parse_project  # noqa: E402
+from cadpath.project.schema import PathDoc, SegmentDoc  # noqa: E402
+from tests.test_studio_browser import ARGS, CHROMIUM, free_port  # noqa: E402
+
+
+def big_project(folder: Path, segments: int, paths: int = 20) -> Path:
+    """The demo cell with ``paths`` raster paths of ``segments / paths`` linear segments (10 mm, 1 mm)."""
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    project = Project.open(folder / "project.json")
+    doc = project.doc.model_copy(deep=True)
+    per = segments // paths
+    doc.paths = []
+    for p in range(paths):
+        y0 = -0.19 + 0.019 * p
+
+        def point(k: int, y0: float = y0) -> list[float]:  # a raster: 20 columns, rows 1 mm apart
+            row, col = divmod(k, 20)
+            return [0.30 + 0.01 * (col if row % 2 == 0 else 19 - col), y0 + 0.001 * row, 0.1]
+
+        segs = [
+            SegmentDoc(kind="linear", points=[point(i), point(i + 1)], step=0.005, orientations=[[0.0, 1.0, 0.0, 0.0]])
+            for i in range(per)
+        ]
+        doc.paths.append(PathDoc(name=f"p{p}", segments=segs))
+    target = folder / "big.json"
+    target.write_text(dump_project(doc))
+    return target
+
+
+def edit_latency(segments: int, edits: int) -> tuple[float, float, int]:
+    folder = Path(tempfile.mkdtemp()) / "cell"
+    state = StudioState.open(big_project(folder, segments))
+    studio = Studio(state, port=free_port())
+    try:
+        state.select("p3")
+        times = []
+        for i in range(edits):
+            t0 = time.perf_counter()
+            with state.lock:
+                state.set_segment_options(step=0.005 * (1.0 + 0.01 * ((i % 5) + 1)))
+            times.append(time.perf_counter() - t0)
+        targets = sum(len(state.derived(p.name).targets) for p in state.doc.paths)
+        scratch = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            doc = parse_project(state.doc.model_dump(mode="json"), "bench")
+            fresh = Project(doc, state.project.folder, state.project.path, state.project.cell())
+            for p in doc.paths:
+                _derive(fresh, p.name)
+            scratch.append(time.perf_counter() - t0)
+        return statistics.median(times), statistics.median(scratch), targets
+    finally:
+        studio.server.stop()
+
+
+def first_frame(url: str, wait_node: str | None) -> float:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        t0 = time.perf_counter()
+        page.goto(url)
+        node = f"window.__viserMutable.nodeRefFromName['{wait_node}'] && " if wait_node else ""
+        page.wait_for_function(
+            f"() => window.__viserMutable && {node}window.__viserTestpoints.rendererInfo.render.frame > 0",
+            timeout=60000,
+            polling=10,
+        )
+        elapsed = time.perf_counter() - t0
+        browser.close()
+    return elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--edits", type=int, default=15)
+    parser.add_argument("--no-browser", action="store_true")
+    args = parser.parse_args()
+    for n, goal in ((1_000, 0.100), (10_000, 0.300)):
+        ours, scratch, targets = edit_latency(n, args.edits)
+        print(
+            f"{n:>6} segments ({targets} targets, 20 paths): step edit of one path -> handles updated "
+            f"{ours * 1e3:.1f} ms (goal {goal * 1e3:.0f} ms, {'met' if ours < goal else 'NOT met'}); "
+            f"derived from scratch {scratch * 1e3:.1f} ms; ratio {scratch / ours:.1f}x"
+        )
+    if args.no_browser:
+        return
+    import viser
+
+    folder = Path(tempfile.mkdtemp()) / "demo"
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    studio = Studio(StudioState.open(folder / "project.json"), port=free_port())
+    empty = viser.ViserServer(host="127.0.0.1", port=free_port())
+    try:
+        ours = min(first_frame(f"http://127.0.0.1:{studio.server.get_port()}", "/cell/workpiece") for _ in range(3))
+        blank = min(first_frame(f"http://127.0.0.1:{empty.get_port()}", None) for _ in range(3))
+    finally:
+        studio.server.stop()
+        empty.stop()
+    print(
+        f"demo first rendered frame (headless Chromium, software WebGL): {ours:.2f} s "
+        f"(goal 3 s, {'met' if ours < 3.0 else 'NOT met'}); empty viser server {blank:.2f} s; ratio {ours / blank:.2f}x"
+    )
+
+
+if __name__ == "__main__":
+    main()

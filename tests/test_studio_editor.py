@@ -1,0 +1,223 @@
+"""The studio as a document editor, in headless Debian Chromium: bound fields, undo, the station
+tree, per-tab picks, the view and the demo as a copy. Screenshots go to ``test-artifacts/``."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from app.panels.view import fit_camera
+from app.state import StudioState
+from app.studio import Studio
+from cadpath.demo import demo_project
+
+from .test_studio_browser import ARGS, ARTIFACTS, CHROMIUM, choose, free_port, project_to_pixel, screenshot, wait_for
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _open_page(browser, studio):
+    pg = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    pg.goto(f"http://127.0.0.1:{studio.server.get_port()}")
+    pg.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
+    pg.wait_for_function(
+        "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/cell/workpiece'] && "
+        "window.__viserTestpoints.rendererInfo.render.frame > 0",
+        timeout=60000,
+    )
+    return pg
+
+
+@pytest.fixture(scope="module")
+def studio(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("editor") / "demo"
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    s = Studio(StudioState.open(folder / "project.json"), host="127.0.0.1", port=free_port())
+    yield s
+    s.server.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    ARTIFACTS.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser, studio):
+    pg = _open_page(browser, studio)
+    wait_for(lambda: len(studio.server.get_clients()) > 0, what="the client to connect")
+    time.sleep(1.0)
+    return pg
+
+
+def _yaw(studio):
+    base = np.asarray(studio.state.doc.robot.base)
+    return float(np.degrees(np.arctan2(base[1, 0], base[0, 0])))
+
+
+def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
+    lo, hi = studio.view_panel.bounds()
+    d = studio.state.derived("seam").targets.positions
+    np.testing.assert_allclose(lo, d.min(axis=0))
+    np.testing.assert_allclose(hi, d.max(axis=0))
+    img = screenshot(page, "20_opens_on_the_path.png")
+    wood = np.all(np.abs(img.astype(int) - [196, 150, 96]) < 60, axis=2).mean()
+    assert wood > 0.02, f"the work-piece's lit top fills {wood * 100:.1f} % of the view"  # 0.25 % before
+    a = project_to_pixel(page, studio, "/test/lo", d.min(axis=0))
+    b = project_to_pixel(page, studio, "/test/hi", d.max(axis=0))
+    assert np.hypot(a[0] - b[0], a[1] - b[1]) > 250, "the path spans under 250 of the 1400 pixels"  # 40 before
+    page.get_by_role("button", name="Top", exact=True).click()
+    wait_for(lambda: "view fitted to the selection" in studio.status_text, what="the fit")
+    client = next(iter(studio.server.get_clients().values()))
+    position, look_at = fit_camera(d.min(axis=0), d.max(axis=0), (0, 0, 1), float(client.camera.fov))
+    try:
+        wait_for(lambda: np.allclose(client.camera.look_at, look_at, atol=1e-3), what="the camera")
+    except AssertionError:
+        raise AssertionError(f"camera looks at {client.camera.look_at} from {client.camera.position}, not at {look_at} from {position}") from None
+    assert np.allclose(client.camera.position, position, atol=1e-3)
+    page.mouse.move(5, 450)
+    screenshot(page, "21_top_view_fitted.png")
+    page.get_by_role("button", name="Cell", exact=True).click()
+    wait_for(lambda: "view fitted to the cell" in studio.status_text, what="the fit to the cell")
+
+
+def test_a_typed_value_is_one_undo_step_and_undo_shows_in_the_field(page, studio):
+    page.get_by_role("tab", name="Robot").click()
+    yaw = page.get_by_label("Base yaw (deg)", exact=True)
+    steps = len(studio.state.history)
+    yaw.fill("")
+    yaw.press_sequentially("-45", delay=80)  # three key presses
+    yaw.press("Enter")
+    wait_for(lambda: abs(_yaw(studio) + 45.0) < 1e-9, what="the yaw edit")
+    time.sleep(1.0)
+    assert len(studio.state.history) == steps + 1 and studio.state.undo_label() == "robot base yaw"
+    page.get_by_role("tab", name="Build").click()
+    page.get_by_role("button", name="Undo: robot base yaw").click()
+    wait_for(lambda: abs(_yaw(studio)) < 1e-9, what="the undo")
+    wait_for(lambda: "Undo: robot base yaw" in studio.status_text, what="the undo in the status line")
+    page.get_by_role("tab", name="Robot").click()
+    wait_for(lambda: yaw.input_value() == "0", what="the field to show the undone value")
+    tcp = page.get_by_label("TCP length (mm)", exact=True)
+    tcp.fill("120")
+    tcp.press("Tab")  # leaving the field commits too
+    wait_for(lambda: abs(np.asarray(studio.state.doc.robot.tcp)[2, 3] - 0.12) < 1e-12, what="the TCP edit")
+    assert abs(_yaw(studio)) < 1e-9  # the undone yaw did not come back with the next edit
+    screenshot(page, "22_fields_follow_undo.png")
+
+
+def test_an_invalid_value_is_refused_and_the_field_restored(page, studio):
+    page.get_by_role("tab", name="Build").click()
+    step = page.get_by_label("Step k (mm)", exact=True)
+    before, steps = studio.state.project_json(), len(studio.state.history)
+    step.fill("0")
+    step.press("Enter")
+    wait_for(lambda: "Refused: step k must be more than 0" in studio.status_text, what="the refusal")
+    wait_for(lambda: step.input_value() == "5", what="the field to be restored")
+    assert studio.state.project_json() == before and len(studio.state.history) == steps
+    assert "step k must be more than 0 and at most 10000 mm, got 0 mm" in page.inner_text("body")
+
+
+def test_a_60_m_upload_warns_then_the_part_is_fixed_moved_and_deleted(page, studio, tmp_path):
+    box = trimesh.creation.box(extents=[60.0, 10.0, 10.0])  # 60 mm meant; taken as metres, 60 m
+    box.apply_translation([0.0, 0.0, 5.0])
+    path = tmp_path / "rail.stl"
+    box.export(path)
+    page.get_by_role("tab", name="File").click()
+    choose(page, "Mesh units", "m")
+    page.locator("input[type=file]").nth(1).set_input_files(str(path))
+    wait_for(lambda: "rail" in {c.name for c in studio.state.doc.cell}, what="the upload")
+    wait_for(lambda: "this part is 60.0 m across in m; did you mean mm?" in page.inner_text("body"), what="the warning")
+    page.mouse.move(5, 450)
+    screenshot(page, "23_upload_size_warning.png")
+    page.get_by_role("tab", name="Station").click()
+    choose(page, "Item", "part: rail")
+    wait_for(lambda: studio.station.item == ("part", "rail"), what="the part to be chosen")
+    choose(page, "Units of the file", "mm")
+    wait_for(lambda: studio.state.doc.cell[-1].units == "mm", what="the units")
+    assert np.max(studio.state.project.cell().parts["rail"].world_mesh.extents) == pytest.approx(0.06, rel=1e-9)
+    x = page.get_by_label("Position (mm)", exact=True)
+    x.fill("650")
+    x.press("Enter")
+    wait_for(lambda: abs(studio.state.project.part_pose("rail")[0, 3] - 0.65) < 1e-12, what="the move")
+    bounds = studio.state.project.cell().parts["rail"].world_mesh.bounds
+    np.testing.assert_allclose(bounds[:, 0], [0.65 - 0.03, 0.65 + 0.03], atol=1e-9)  # 60 mm long at x 650 mm
+    page.mouse.move(5, 450)
+    screenshot(page, "24_part_moved_in_the_station.png")
+    page.get_by_role("button", name="Delete part").click()
+    wait_for(lambda: "rail" not in {c.name for c in studio.state.doc.cell}, what="the deletion")
+    wait_for(lambda: "deleted" in studio.status_text, what="the deletion in the status line")
+    assert studio.state.undo_label() == "delete part rail"
+
+
+def test_a_path_gets_a_work_frame_in_the_station(page, studio):
+    page.get_by_role("tab", name="Station").click()
+    choose(page, "Item", "path: seam")
+    wait_for(lambda: studio.station.item == ("path", "seam"), what="the path to be chosen")
+    assert studio.state._path(studio.state.doc, "seam").frame == "wobj1"  # the demo's
+    choose(page, "Work frame", "(world)")
+    wait_for(lambda: studio.state._path(studio.state.doc, "seam").frame is None, what="the world frame")
+    assert studio.state.undo_label() == "frame of seam"
+    choose(page, "Work frame", "wobj1")
+    wait_for(lambda: studio.state._path(studio.state.doc, "seam").frame == "wobj1", what="the frame")
+    wait_for(lambda: "path 'seam' is in frame wobj1" in studio.status_text, what="the status")
+    page.mouse.move(5, 450)
+    screenshot(page, "26_station_path_frame.png")
+
+
+def test_picks_belong_to_the_tab_that_makes_them(page, browser, studio):
+    second = _open_page(browser, studio)
+    wait_for(lambda: len(studio.server.get_clients()) >= 2, what="the second tab")
+    with studio.state.lock:
+        studio.state.new_path("two_tabs")
+        studio.state.set_mode("linear")
+    points = []
+    for i, (pg, xy) in enumerate(((page, (0.33, 0.05)), (second, (0.36, 0.07)), (page, (0.40, 0.05)))):
+        z = studio.state.project.cell().pick([xy[0], xy[1], 0.5], [0, 0, -1]).point[2]
+        points.append((xy[0], xy[1], z))
+        pg.mouse.click(*project_to_pixel(pg, studio, f"/test/pick{i}", (xy[0], xy[1], z)))
+        time.sleep(0.8)
+    seg = wait_for(lambda: studio.state._path(studio.state.doc, "two_tabs").segments, what="the first tab's segment")
+    np.testing.assert_allclose(np.asarray(seg[0].points)[:, :2], [points[0][:2], points[2][:2]], atol=2e-3)
+    assert sum(len(p) for p in studio.state.picks.values()) == 1  # the second tab's pick waits for its partner
+    page.mouse.move(5, 450)
+    screenshot(page, "25_picks_per_tab.png")
+    second.close()
+    with studio.state.lock:
+        studio.state.set_mode("off")
+
+
+def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(browser, tmp_path):
+    before = demo_project().read_bytes()
+    work = tmp_path / "work"
+    work.mkdir()
+    s = Studio(StudioState.open_copy(demo_project(), work), host="127.0.0.1", port=free_port())
+    try:
+        pg = _open_page(browser, s)
+        pg.get_by_role("tab", name="File").click()
+        pg.get_by_role("button", name="Save", exact=True).click()
+        wait_for(lambda: "no file of its own yet" in s.status_text, what="the refusal to overwrite the demo")
+        # viser's text inputs have no id for their label: the input beside the label
+        field = pg.locator(
+            "xpath=//label[normalize-space()='Save as (file name)']/ancestor::div[.//input][1]//input"
+        )
+        field.fill("my_cell.json")
+        time.sleep(0.5)
+        pg.get_by_role("button", name="Save as", exact=True).click()
+        wait_for(lambda: (work / "my_cell.json").is_file(), what="the saved copy")
+        assert demo_project().read_bytes() == before
+        assert (work / "meshes" / "workpiece.stl").is_file()
+        assert StudioState.open(work / "my_cell.json").doc == s.state.doc
+        pg.close()
+    finally:
+        s.server.stop()
