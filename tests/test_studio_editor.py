@@ -84,7 +84,9 @@ def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
     try:
         wait_for(lambda: np.allclose(client.camera.look_at, look_at, atol=1e-3), what="the camera")
     except AssertionError:
-        raise AssertionError(f"camera looks at {client.camera.look_at} from {client.camera.position}, not at {look_at} from {position}") from None
+        raise AssertionError(
+            f"camera looks at {client.camera.look_at} from {client.camera.position}, not at {look_at} from {position}"
+        ) from None
     assert np.allclose(client.camera.position, position, atol=1e-3)
     page.mouse.move(5, 450)
     screenshot(page, "21_top_view_fitted.png")
@@ -208,9 +210,7 @@ def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(browser, tmp
         pg.get_by_role("button", name="Save", exact=True).click()
         wait_for(lambda: "no file of its own yet" in s.status_text, what="the refusal to overwrite the demo")
         # viser's text inputs have no id for their label: the input beside the label
-        field = pg.locator(
-            "xpath=//label[normalize-space()='Save as (file name)']/ancestor::div[.//input][1]//input"
-        )
+        field = pg.locator("xpath=//label[normalize-space()='Save as (file name)']/ancestor::div[.//input][1]//input")
         field.fill("my_cell.json")
         time.sleep(0.5)
         pg.get_by_role("button", name="Save as", exact=True).click()
