@@ -262,11 +262,10 @@ class SceneView:
         key = r.model
         wxyz, pos = _wxyz_pos(np.asarray(r.base))
         if key != self.robot_key:
+            # removing the root frames removes every robot node below them, once (the URDF
+            # handles are dropped with them, never touched again)
             if self.urdf is not None:
-                self.urdf.remove()
                 self.robot_frame.remove()
-            for ghost in self.ghosts.values():
-                ghost.remove()
             for frame in self.ghost_frames.values():
                 frame.remove()
             self.ghosts, self.ghost_frames = {}, {}

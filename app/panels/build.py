@@ -23,6 +23,7 @@ class BuildPanel(Panel):
             mode = next(m for m in MODES if MODE_LABELS[m] == self.mode.value)
             if mode != state.mode:
                 state.set_mode(mode)
+                self.studio.set_status(f"mode: {MODE_LABELS[mode]}" + ("" if mode == "off" else "; click on the cell"))
 
         self.help = gui.add_markdown("")
         first = self._first_segment
@@ -80,9 +81,21 @@ class BuildPanel(Panel):
             self.studio.set_status(f"Redo: {state.redo()}")
 
         cancel = gui.add_button("Cancel picks")
-        cancel.on_click(g(lambda e: state.set_mode(state.mode)))
+
+        @cancel.on_click
+        @g
+        def _(event: Any) -> None:
+            state.set_mode(state.mode)
+            self.studio.set_status("picks cancelled")
+
         delete = gui.add_button("Delete last segment")
-        delete.on_click(g(lambda e: state.delete_last_segment(self.studio.selected())))
+
+        @delete.on_click
+        @g
+        def _(event: Any) -> None:
+            name = self.studio.selected()
+            state.delete_last_segment(name)
+            self.studio.set_status(f"deleted the last segment of {name!r} (undo to bring it back)")
 
     def _angle_field(self, key: str) -> tuple[Callable[[], Any], Callable[[Any], str]]:
         def read() -> Any:

@@ -39,6 +39,7 @@ class StationPanel(Panel):
                 return
             kind, name = value.split(": ", 1)
             self.item = (kind, name)
+            self.studio.set_status(f"{kind} {name!r} chosen (highlighted in orange)")
             if kind == "path" and name != state.selected_path:
                 state.select(name)
             else:

@@ -65,17 +65,9 @@ def circle_deviation(points: Any, p1: Any, p2: Any, p3: Any, s: Any = None) -> D
 def segment_deviation(segment: Any, points: Any) -> FloatArray | None:
     """Distance of a segment's targets from its intended curve [m], shape (N,), or None.
 
-    Linear: distance from the line through the end points. Arc and three-point Nagata: signed
-    radial distance from the circle through the key points (positive outwards). A two-point Nagata
-    curve has no intended curve of its own (it stands for a surface), so None.
+    Each segment kind says what its intended curve is (``Segment.deviation``). Linear: distance
+    from the line through the end points. Arc and three-point Nagata: signed radial distance from
+    the circle through the key points (positive outwards). A two-point Nagata curve has no intended
+    curve of its own (it stands for a surface), so None.
     """
-    pts = as_points(points, "points")
-    key = np.asarray(segment.points)
-    if segment.kind == "linear":
-        u = (key[1] - key[0]) / np.linalg.norm(key[1] - key[0])
-        rel = pts - key[0]
-        return np.linalg.norm(rel - np.outer(rel @ u, u), axis=1)
-    if len(key) == 3:
-        circle = circle_from_points(*key)
-        return radial_deviation(pts, circle.centre, circle.radius)
-    return None
+    return segment.deviation(as_points(points, "points"))

@@ -131,6 +131,11 @@ class Segment:
     def _sample(self, step: float) -> Sample:
         raise NotImplementedError
 
+    def deviation(self, points: FloatArray) -> FloatArray | None:
+        """Distance of targets ``points`` (N, 3) from this segment's intended curve [m], or None
+        when the segment has no curve of its own (it stands for a surface)."""
+        return None
+
     def positions(self) -> FloatArray:
         """Target positions, shape (N, 3) [m]."""
         return self.sample().positions
@@ -147,6 +152,12 @@ class LinearSegment(Segment):
         pts, s = linear_positions(self.points[0], self.points[1], step, self.spacing)
         return Sample(pts, s, np.array([0.0, s[-1]]), np.zeros(len(s) - 1))
 
+    def deviation(self, points: FloatArray) -> FloatArray:
+        """Distance from the line through the end points [m]."""
+        u = (self.points[1] - self.points[0]) / np.linalg.norm(self.points[1] - self.points[0])
+        rel = points - self.points[0]
+        return np.linalg.norm(rel - np.outer(rel @ u, u), axis=1)
+
 
 @dataclass(frozen=True, eq=False)
 class ArcSegment(Segment):
@@ -159,6 +170,15 @@ class ArcSegment(Segment):
         pts, s, geo = arc_positions(self.points[0], self.points[1], self.points[2], step, self.spacing, self.tolerance)
         r = geo.circle.radius
         return Sample(pts, s, np.array([0.0, r * geo.angle_p2, s[-1]]), sagitta(r, np.diff(s) / r))
+
+    def deviation(self, points: FloatArray) -> FloatArray | None:
+        """Signed radial distance from the circle through the three key points [m] (positive outwards)."""
+        from cadpath.path.circle import circle_from_points
+
+        if len(self.points) != 3:
+            return None
+        circle = circle_from_points(*self.points)
+        return np.linalg.norm(points - circle.centre, axis=1) - circle.radius
 
 
 @dataclass(frozen=True, eq=False)
@@ -194,6 +214,15 @@ class NagataSegment(Segment):
             self.points[0], self.points[1], self.points[2], step, self.spacing, self.tolerance
         )
         return Sample(pts, s, np.array([0.0, s_mid, s[-1]]), err)
+
+    def deviation(self, points: FloatArray) -> FloatArray | None:
+        """Three points: the signed radial distance from their circle [m]; two (from surface normals): None."""
+        from cadpath.path.circle import circle_from_points
+
+        if len(self.points) != 3:
+            return None
+        circle = circle_from_points(*self.points)
+        return np.linalg.norm(points - circle.centre, axis=1) - circle.radius
 
 
 SEGMENT_KINDS: dict[str, type[Segment]] = {cls.kind: cls for cls in (LinearSegment, ArcSegment, NagataSegment)}

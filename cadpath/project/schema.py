@@ -141,10 +141,11 @@ class SegmentDoc(_Model):
             return self
         if edge_fields or self.face is not None or self.reverse:
             raise ValueError("'part', 'edge', 'face', 'reverse' and 'u_range' belong to edge segments only")
-        if self.kind == "linear" and n != 2:
-            raise ValueError(f"a linear segment takes 2 points, got {n}")
-        if self.kind == "arc" and n != 3:
-            raise ValueError(f"an arc segment takes 3 points, got {n}")
+        from cadpath.path.segments import SEGMENT_KINDS
+
+        counts = SEGMENT_KINDS[self.kind].n_points  # each kind says how many key points it takes
+        if n not in counts:
+            raise ValueError(f"a {self.kind} segment takes {' or '.join(map(str, counts))} points, got {n}")
         if self.kind == "nagata" and n == 2 and self.normals is None:
             raise ValueError("a two-point nagata segment needs 'normals' at its two points")
         if self.normals is not None and not (self.kind == "nagata" and n == 2):

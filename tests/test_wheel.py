@@ -1,0 +1,107 @@
+"""A built wheel installs without the source tree and runs: ``cadpath studio --help``, the demo
+project (package data) and the studio serving it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import threading
+import time
+import tomllib
+import urllib.request
+import venv
+from pathlib import Path
+
+import pytest
+from setuptools import find_packages
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_every_package_is_listed_for_the_wheel():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = set(find_packages(str(ROOT), include=["cadpath*", "app*"]))
+    assert found <= listed, f"add {sorted(found - listed)} to [tool.setuptools] packages in pyproject.toml"
+    assert "cadpath.assets" in listed
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A venv with the wheel installed (no source tree on its path); the dependencies come from
+    the test environment's site-packages, appended after the venv's own."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp / "dist"), str(ROOT)],
+        check=True,
+        timeout=600,
+    )
+    (wheel,) = (tmp / "dist").glob("cadpath-*.whl")
+    env_dir = tmp / "venv"
+    venv.EnvBuilder(with_pip=False).create(env_dir)
+    python = env_dir / "bin" / "python"
+    site = Path(
+        subprocess.check_output(
+            [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True
+        ).strip()
+    )
+    # added as a site directory, so that its own .pth files (pinocchio's cmeel prefix) apply
+    (site / "deps.pth").write_text(f"import site; site.addsitedir({sysconfig.get_paths()['purelib']!r})\n")
+    subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "-q", str(wheel)],
+        check=True,
+        timeout=600,
+    )
+    work = tmp / "work"
+    work.mkdir()
+    return python, env_dir / "bin" / "cadpath", work, site
+
+
+def test_the_installed_wheel_runs_cadpath_studio(installed):
+    python, cadpath, work, site = installed
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([cadpath, "studio", "--help"], cwd=work, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "a copy of the bundled demo" in " ".join(out.stdout.split())
+    probe = (
+        "from cadpath.demo import demo_project; from app.state import StudioState; import pathlib, cadpath; "
+        "p = demo_project(); s = StudioState.open_copy(p, pathlib.Path.cwd()); "
+        "print(cadpath.__file__); print(p); print(len(s.project.cell().parts), len(s.derived('seam').targets))"
+    )
+    out = subprocess.run([python, "-c", probe], cwd=work, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    module, demo, counts = out.stdout.split("\n")[:3]
+    assert module.startswith(str(site)) and demo.startswith(str(site))  # from the wheel, not the source tree
+    parts, targets = map(int, counts.split())
+    assert parts == 4 and targets > 50
+    port = _free_port()
+    proc = subprocess.Popen(
+        [cadpath, "studio", "--port", str(port)],
+        cwd=work,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+    reader.start()
+    try:
+        end = time.time() + 180
+        while time.time() < end and proc.poll() is None and not any("cadpath studio on" in s for s in lines):
+            time.sleep(0.2)  # until the studio says where it runs
+        assert "a copy of the bundled demo" in "".join(lines), "".join(lines)
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
+            assert r.status == 200
+    finally:
+        proc.terminate()
+        proc.communicate(timeout=30)
+    assert not (work / "project.json").exists()  # nothing written until Save as
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
