@@ -2,8 +2,8 @@
 
 Run: ``python benchmarks/bench_editor.py [--edits N] [--no-browser]``.
 
-1. A step edit on one path of a project of 1,000 and of 10,000 linear segments (20 paths of 50 or
-   500 segments, 10 mm each, k = 5 mm): the time from the edit (``set_segment_options``, what
+1. A step edit on one path of a project of 1,000 and of 10,000 linear segments (20 raster paths of
+   50 or 500 segments, k = 5 mm; then all in one path, which the edit must derive whole): the time from the edit (``set_segment_options``, what
    the Step field commits) to every scene handle and panel updated, in an in-process studio
    (viser queues the updates to the websocket when the call returns). Goals: 100 ms and 300 ms.
    The baseline measured in the same run is the same edit derived from scratch: the whole
@@ -59,12 +59,12 @@ def big_project(folder: Path, segments: int, paths: int = 20) -> Path:
     return target
 
 
-def edit_latency(segments: int, edits: int) -> tuple[float, float, int]:
+def edit_latency(segments: int, edits: int, paths: int = 20) -> tuple[float, float, int]:
     folder = Path(tempfile.mkdtemp()) / "cell"
-    state = StudioState.open(big_project(folder, segments))
+    state = StudioState.open(big_project(folder, segments, paths))
     studio = Studio(state, port=free_port())
     try:
-        state.select("p3")
+        state.select(f"p{min(3, paths - 1)}")
         times = []
         for i in range(edits):
             t0 = time.perf_counter()
@@ -114,6 +114,12 @@ def main() -> None:
         print(
             f"{n:>6} segments ({targets} targets, 20 paths): step edit of one path -> handles updated "
             f"{ours * 1e3:.1f} ms (goal {goal * 1e3:.0f} ms, {'met' if ours < goal else 'NOT met'}); "
+            f"derived from scratch {scratch * 1e3:.1f} ms; ratio {scratch / ours:.1f}x"
+        )
+    for n in (1_000, 10_000):  # the edited path holds every segment: all of it is derived again
+        ours, scratch, targets = edit_latency(n, max(3, args.edits // 3), paths=1)
+        print(
+            f"{n:>6} segments ({targets} targets) in one path: step edit -> handles updated {ours * 1e3:.1f} ms; "
             f"derived from scratch {scratch * 1e3:.1f} ms; ratio {scratch / ours:.1f}x"
         )
     if args.no_browser:

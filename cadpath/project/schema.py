@@ -9,6 +9,7 @@ forbids unknown fields, so a typo is an error with the field's path rather than 
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Final, Literal
 
 import numpy as np
@@ -45,7 +46,8 @@ def _check_rigid(pose: list[list[float]]) -> list[list[float]]:
 
 
 def _check_finite(values: list[list[float]]) -> list[list[float]]:
-    if not np.all(np.isfinite(np.asarray(values, dtype=np.float64))):
+    # plain floats: this runs for every point of every segment, where numpy's call costs dominate
+    if not all(math.isfinite(x) for row in values for x in row):
         raise ValueError("must be finite numbers")
     return values
 
