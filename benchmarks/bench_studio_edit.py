@@ -56,11 +56,14 @@ def main() -> None:
             step = base_step * (1.0 + 0.01 * ((i % 5) + 1))
             t0 = time.perf_counter()
             fresh = StudioState.open(folder / "project.json")
+            fresh.offered_recovery = None  # the studio's own autosave from the edits above
             fresh.selected_path = "seam"
             fresh.set_segment_options(step=step)
             fresh.reach("seam")
             studio.view.state = fresh
             studio.state = fresh
+            for panel in studio.panels:
+                panel.state = fresh
             studio.refresh()
             peer.append(time.perf_counter() - t0)
         med, peer_med = statistics.median(times), statistics.median(peer)
