@@ -219,24 +219,28 @@ def simulate(
         ctrl = FuzzyPI(g.k_p, g.k_i, g.k_x, g.rules, g.method, -st.correction_limit, st.correction_limit)
     elif controller == "pi":
         ctrl = PI(g.k_p, g.k_i, g.k_x, -st.correction_limit, st.correction_limit)
-    preload = st.force_setpoint / st.stiffness  # the nominal path presses f_d into a perfect surface
-    alpha = 1.0 - np.exp(-st.period / st.lag)
-    k, c, fd, dt = st.stiffness, st.damping, st.force_setpoint, st.period
-    f_true = np.zeros(m)
-    f_meas = np.zeros(m)
-    u_log = np.zeros(m)
-    stopped = np.zeros(m, dtype=bool)
+    # the loop runs on plain Python floats and lists (a numpy scalar would spread through it and
+    # double its cost); alpha is numpy's exp as a float, so the trace is the same to the bit
+    preload = float(st.force_setpoint) / float(st.stiffness)  # the nominal path presses f_d into a perfect surface
+    alpha = float(1.0 - np.exp(-st.period / st.lag))
+    k, c, fd, dt = float(st.stiffness), float(st.damping), float(st.force_setpoint), float(st.period)
+    f_max, restart = float(st.max_force), float(st.restart_force)
+    f_true_l = [0.0] * m
+    f_meas_l = [0.0] * m
+    u_log_l = [0.0] * m
+    stopped_l = [False] * m
     x = preload
     u = 0.0
-    delta_prev = x + h[0]
-    in_stop = False
-    stops = 0
     hl = h.tolist()
     nl = noise.tolist()
+    delta_prev = x + hl[0]
+    in_stop = False
+    stops = 0
+    step = ctrl.step if ctrl is not None else None
     for i in range(m):
         if in_stop:
-            stopped[i] = True
-            if k * (preload + hl[i]) < st.restart_force:  # safe here: restart
+            stopped_l[i] = True
+            if k * (preload + hl[i]) < restart:  # safe here: restart
                 in_stop = False
                 x, u = preload, 0.0
                 if ctrl is not None:
@@ -248,17 +252,21 @@ def simulate(
         f = k * delta + c * (delta - delta_prev) / dt if delta > 0 else 0.0
         f = f if f > 0.0 else 0.0
         delta_prev = delta
-        f_true[i] = f
+        f_true_l[i] = f
         fm = f + nl[i]
-        f_meas[i] = fm
-        if f > st.max_force:  # safety stop: the robot halts, the tool is backed off
+        f_meas_l[i] = fm
+        if f > f_max:  # safety stop: the robot halts, the tool is backed off
             in_stop = True
             stops += 1
-            u_log[i] = u
+            u_log_l[i] = u
             continue
-        if ctrl is not None:
-            u = ctrl.step(fd, fm)
-        u_log[i] = u
+        if step is not None:
+            u = step(fd, fm)
+        u_log_l[i] = u
+    f_true = np.array(f_true_l)
+    f_meas = np.array(f_meas_l)
+    u_log = np.array(u_log_l)
+    stopped = np.array(stopped_l, dtype=bool)
     contact = f_true > 0.0
     idx = (
         np.interp(s, target_s, np.arange(len(target_s)))

@@ -17,6 +17,7 @@ scales de [1/N] and ``k_x`` scales the normalised output back to a displacement 
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -136,6 +137,12 @@ def infer(e: Any, de: Any, rules: Any = "paper", *, method: str = "max-min") -> 
     """
     if method not in METHODS:
         raise ControlError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if isinstance(e, (float, int)) and isinstance(de, (float, int)) and not isinstance(e, bool):
+        # one value: plain floats (the array path costs some 60 microseconds for one)
+        if not (math.isfinite(e) and math.isfinite(de)):
+            raise ControlError("e and de must be finite")
+        table_l = _table_list(rules) if isinstance(rules, str) else as_rules(rules).tolist()
+        return _du(float(e), float(de), table_l, method)
     table = as_rules(rules)
     e_arr, de_arr = np.broadcast_arrays(np.asarray(e, dtype=np.float64), np.asarray(de, dtype=np.float64))
     shape = e_arr.shape
@@ -155,6 +162,74 @@ def infer(e: Any, de: Any, rules: Any = "paper", *, method: str = "max-min") -> 
         out = np.sum(CENTRES[:-1] * area + _H * moment, axis=1) / total
     out = out.reshape(shape)
     return float(out) if out.ndim == 0 else out
+
+
+def _du(e_n: float, de_n: float, table: list[list[int]], method: str) -> float:
+    """Inference for one pair of inputs in plain floats (clipped here): the scalar path of
+    :func:`infer` and :meth:`FuzzyPI.du`, equal to the array path to rounding."""
+    e_n = -1.0 if e_n < -1.0 else (1.0 if e_n > 1.0 else e_n)
+    de_n = -1.0 if de_n < -1.0 else (1.0 if de_n > 1.0 else de_n)
+    pe, pd = (e_n + 1.0) * 3.0, (de_n + 1.0) * 3.0
+    ie, idd = min(int(pe), 5), min(int(pd), 5)
+    te, td = pe - ie, pd - idd
+    row0, row1 = table[idd], table[idd + 1]
+    s = [0.0] * 7
+    if method == "max-min":
+        ue, ud = 1.0 - te, 1.0 - td
+        o, w = row0[ie], (ud if ud < ue else ue)
+        s[o] = w
+        lo = hi = o
+        o, w = row0[ie + 1], (ud if ud < te else te)
+        if w > s[o]:
+            s[o] = w
+        lo, hi = (o if o < lo else lo), (o if o > hi else hi)
+        o, w = row1[ie], (td if td < ue else ue)
+        if w > s[o]:
+            s[o] = w
+        lo, hi = (o if o < lo else lo), (o if o > hi else hi)
+        o, w = row1[ie + 1], (td if td < te else te)
+        if w > s[o]:
+            s[o] = w
+        lo, hi = (o if o < lo else lo), (o if o > hi else hi)
+        num = den = 0.0
+        for k in range(lo - 1 if lo > 0 else 0, hi + 1 if hi < 6 else 6):  # intervals touching a fired label
+            a, b = s[k], s[k + 1]
+            c = a if a < b else b
+            am = c - c * c if c <= 0.5 else 0.25
+            oa = 1.0 - a
+            area = a - 0.5 * a * a + b - 0.5 * b * b - am
+            mom = (
+                0.5 * a * oa * oa
+                + _SIXTH
+                - 0.5 * oa * oa
+                + oa * oa * oa * _THIRD
+                + b * b * b * _THIRD
+                + 0.5 * b * (1.0 - b * b)
+                - 0.5 * am
+            )
+            num += (k * _THIRD - 1.0) * area + mom * _THIRD
+            den += area
+        return num / den
+    for out, w in (
+        (row0[ie], (1 - td) * (1 - te)),
+        (row0[ie + 1], (1 - td) * te),
+        (row1[ie], td * (1 - te)),
+        (row1[ie + 1], td * te),
+    ):
+        s[out] += w
+    num = den = 0.0
+    for k in range(7):
+        if s[k]:
+            area = (_H / 2 if k in (0, 6) else _H) * s[k]
+            centre = k / 3.0 - 1.0 + (_H / 3 if k == 0 else (-_H / 3 if k == 6 else 0.0))
+            num += area * centre
+            den += area
+    return num / den
+
+
+@cache
+def _table_list(name: str) -> list[list[int]]:
+    return rule_table(name).tolist()
 
 
 @dataclass
@@ -196,64 +271,7 @@ class FuzzyPI:
 
     def du(self, e_n: float, de_n: float) -> float:
         """Normalised inference for one pair of clipped inputs (the scalar form of :func:`infer`)."""
-        e_n = -1.0 if e_n < -1.0 else (1.0 if e_n > 1.0 else e_n)
-        de_n = -1.0 if de_n < -1.0 else (1.0 if de_n > 1.0 else de_n)
-        pe, pd = (e_n + 1.0) * 3.0, (de_n + 1.0) * 3.0
-        ie, idd = min(int(pe), 5), min(int(pd), 5)
-        te, td = pe - ie, pd - idd
-        row0, row1 = self._table[idd], self._table[idd + 1]
-        s = [0.0] * 7
-        if self.method == "max-min":
-            ue, ud = 1.0 - te, 1.0 - td
-            o, w = row0[ie], (ud if ud < ue else ue)
-            s[o] = w
-            lo = hi = o
-            o, w = row0[ie + 1], (ud if ud < te else te)
-            if w > s[o]:
-                s[o] = w
-            lo, hi = (o if o < lo else lo), (o if o > hi else hi)
-            o, w = row1[ie], (td if td < ue else ue)
-            if w > s[o]:
-                s[o] = w
-            lo, hi = (o if o < lo else lo), (o if o > hi else hi)
-            o, w = row1[ie + 1], (td if td < te else te)
-            if w > s[o]:
-                s[o] = w
-            lo, hi = (o if o < lo else lo), (o if o > hi else hi)
-            num = den = 0.0
-            for k in range(lo - 1 if lo > 0 else 0, hi + 1 if hi < 6 else 6):  # intervals touching a fired label
-                a, b = s[k], s[k + 1]
-                c = a if a < b else b
-                am = c - c * c if c <= 0.5 else 0.25
-                oa = 1.0 - a
-                area = a - 0.5 * a * a + b - 0.5 * b * b - am
-                mom = (
-                    0.5 * a * oa * oa
-                    + _SIXTH
-                    - 0.5 * oa * oa
-                    + oa * oa * oa * _THIRD
-                    + b * b * b * _THIRD
-                    + 0.5 * b * (1.0 - b * b)
-                    - 0.5 * am
-                )
-                num += (k * _THIRD - 1.0) * area + mom * _THIRD
-                den += area
-            return num / den
-        for out, w in (
-            (row0[ie], (1 - td) * (1 - te)),
-            (row0[ie + 1], (1 - td) * te),
-            (row1[ie], td * (1 - te)),
-            (row1[ie + 1], td * te),
-        ):
-            s[out] += w
-        num = den = 0.0
-        for k in range(7):
-            if s[k]:
-                area = (_H / 2 if k in (0, 6) else _H) * s[k]
-                centre = k / 3.0 - 1.0 + (_H / 3 if k == 0 else (-_H / 3 if k == 6 else 0.0))
-                num += area * centre
-                den += area
-        return num / den
+        return _du(e_n, de_n, self._table, self.method)
 
     def step(self, f_desired: float, f_measured: float) -> float:
         """One control period: returns the new correction u_k [m] (eqs 23-26)."""

@@ -16,14 +16,22 @@ _DIGITS = 6  # positions [mm]
 _APO_QUANTUM = 1e-3  # approximation distances [mm], printed with 3 decimals
 
 
+def _frames(poses: np.ndarray) -> list[str]:
+    """``{X,Y,Z,A,B,C}`` of poses (N, 4, 4): mm and degrees, converted in one batch and formatted
+    from Python floats."""
+    abc = euler_zyx_deg(poses[:, :3, :3]).tolist()
+    xyz = (poses[:, :3, 3] * _MM).tolist()
+    return [
+        f"{{X {x:.6f},Y {y:.6f},Z {z:.6f},A {a:.9f},B {b:.9f},C {c:.9f}}}"
+        for (x, y, z), (a, b, c) in zip(xyz, abc, strict=True)
+    ]
+
+
 def _frame(pose: np.ndarray) -> str:
-    a, b, c = euler_zyx_deg(pose[None, :3, :3])[0]
-    x, y, z = pose[:3, 3] * _MM
-    return f"{{X {x:.6f},Y {y:.6f},Z {z:.6f},A {a:.9f},B {b:.9f},C {c:.9f}}}"
+    return _frames(pose[None])[0]
 
 
-def _e6pos(pose: np.ndarray) -> str:
-    return _frame(pose)[:-1] + ",E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}"
+_E6 = ",E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}"
 
 
 def _names(job: ExportJob) -> tuple[Namer, str, str]:
@@ -95,10 +103,14 @@ def _dat(job: ExportJob, moves: list[Move], prog: str, pp: str) -> str:
     if job.home is not None:
         axes = ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(job.home)))
         lines.append(f"  DECL E6AXIS {pp}HOME={{{axes},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}")
+    named: list[tuple[str, np.ndarray]] = []
     for m in moves:
         if m.via is not None:
-            lines.append(f"  DECL E6POS {pp}{m.tag}V={_e6pos(m.via)}")
-        lines.append(f"  DECL E6POS {pp}{m.tag}={_e6pos(m.pose)}")
+            named.append((f"{m.tag}V", m.via))
+        named.append((m.tag, m.pose))
+    texts = _frames(np.array([pose for _, pose in named])) if named else []
+    for (tag, _), text in zip(named, texts, strict=True):
+        lines.append(f"  DECL E6POS {pp}{tag}={text[:-1]}{_E6}")
     lines.append("ENDDAT")
     return "\n".join(lines) + "\n"
 

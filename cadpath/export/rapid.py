@@ -18,7 +18,7 @@ _ZONE_QUANTUM = 1e-3  # zone sizes [mm], printed with 3 decimals
 
 
 def _vec(values: np.ndarray, digits: int = _DIGITS) -> str:
-    return "[" + ",".join(f"{v:.{digits}f}" for v in values) + "]"
+    return "[" + ",".join(f"{v:.{digits}f}" for v in np.asarray(values).tolist()) + "]"  # Python floats: faster
 
 
 def point_prefix(names: Namer, options: tuple[str, ...] = ("p", "pt", "cp", "xp")) -> str:

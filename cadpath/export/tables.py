@@ -50,9 +50,11 @@ def table_csv(job: ExportJob, *, units: str = "m", rotation: str = "quaternion")
     out.write(",".join(cols) + "\n")
     s = job.s if job.s is not None else np.zeros(len(pos))
     seg = job.segment if job.segment is not None else np.zeros(len(pos), dtype=np.int64)
-    for i in range(len(pos)):
-        vals = ",".join(f"{v:.9f}" for v in (s[i] * UNIT_SCALE[units], *pos[i], *rot[i]))
-        out.write(f"{i},{int(seg[i])},{vals}\n")
+    # formatted from Python floats (tolist), the same bytes as from numpy scalars at half the cost
+    rows = np.column_stack([np.asarray(s, dtype=np.float64) * UNIT_SCALE[units], pos, rot]).tolist()
+    segments = np.asarray(seg).astype(np.int64).tolist()
+    for i, (k, row) in enumerate(zip(segments, rows, strict=True)):
+        out.write(f"{i},{k}," + ",".join(f"{v:.9f}" for v in row) + "\n")
     return out.getvalue()
 
 
@@ -69,9 +71,16 @@ def table_json(job: ExportJob, *, units: str = "m", rotation: str = "quaternion"
         "rotation": rotation,
         "rotation_convention": ROTATION_TEXT[rotation],
         "warnings": job.warning_lines(),
-        "targets": [{"index": i, "position": pos[i].tolist(), "orientation": rot[i].tolist()} for i in range(len(pos))],
+        "targets": [],
     }
-    return json.dumps(doc, indent=1) + "\n"
+    # the header indented, one target a line: the indenting encoder is slow on large tables
+    head = json.dumps(doc, indent=1)
+    rows = [
+        json.dumps({"index": i, "position": p, "orientation": r})
+        for i, (p, r) in enumerate(zip(pos.tolist(), rot.tolist(), strict=True))
+    ]
+    body = "[\n  " + ",\n  ".join(rows) + "\n ]" if rows else "[]"
+    return head[: head.rindex('"targets": []')] + '"targets": ' + body + "\n}\n"
 
 
 def targets_csv(targets: Targets, *, frame_name: str = "world", path_name: str = "path", header: bool = True) -> str:

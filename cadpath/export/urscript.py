@@ -15,11 +15,11 @@ _R_QUANTUM = 1e-6  # blend radii [m], printed with 6 decimals
 
 
 def _pose(values: np.ndarray) -> str:
-    return "p[" + ", ".join(f"{v:.{_DIGITS}f}" for v in values) + "]"
+    return "p[" + ", ".join(f"{v:.{_DIGITS}f}" for v in np.asarray(values).tolist()) + "]"  # Python floats: faster
 
 
 def _joints(q: np.ndarray) -> str:
-    return "[" + ", ".join(f"{v:.9f}" for v in q) + "]"
+    return "[" + ", ".join(f"{v:.9f}" for v in np.asarray(q).tolist()) + "]"
 
 
 def _printed(values: np.ndarray) -> np.ndarray:

@@ -121,16 +121,16 @@ def quaternions_from_matrices(rot: FloatArray) -> FloatArray:
 _CHUNK = 8192
 
 
-def poses_from(positions: FloatArray, quaternions: FloatArray) -> FloatArray:
+def poses_from(positions: FloatArray, quaternions: FloatArray, out: FloatArray | None = None) -> FloatArray:
     """Homogeneous poses, shape (N, 4, 4), from positions (N, 3) [m] and unit ``wxyz`` (N, 4).
 
     The rotation is the standard quaternion matrix (the same as scipy's ``Rotation.as_matrix``,
     tested against it), written block by block through a small cache-resident buffer: at 10^6
     targets that is about 3x faster than going through ``Rotation`` (which copies, renormalises
-    and writes the output with a stride).
+    and writes the output with a stride). ``out`` (N, 4, 4), when given, is written and returned.
     """
     n = len(positions)
-    poses = np.empty((n, 4, 4))
+    poses = np.empty((n, 4, 4)) if out is None else out
     block = np.empty((min(n, _CHUNK), 16))
     block[:, 12:15] = 0.0
     block[:, 15] = 1.0

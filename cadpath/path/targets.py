@@ -13,7 +13,10 @@ from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, _show
 from cadpath.errors import GeometryError
 from cadpath.path.orientation import poses_from, quaternions_from_matrices, slerp_pair
-from cadpath.path.segments import Segment
+from cadpath.path.segments import Sample, Segment
+
+#: Targets oriented at a time while a path is discretized (keeps the temporaries in cache).
+_BLOCK = 65536
 
 _A = TypeVar("_A", bound=np.ndarray)
 
@@ -118,32 +121,44 @@ class Path:
 
         With ``process`` the segments' process angles are applied (see :func:`with_process_angles`).
         """
-        positions, quats, s_all, seg_ids, chords = [], [], [], [], []
-        offset = 0.0
+        # sample every segment first (for the count), then fill the preallocated result segment by
+        # segment, orienting in blocks: the only full-size arrays are the result's
+        samples: list[Sample | None] = []
         total = 0
         for i, seg in enumerate(self.segments):
-            sample = seg.sample()
-            total += len(sample.s)
+            sampled = seg.sample()
+            total += len(sampled.s) - (0 if i == 0 else 1)
             if total > tol.MAX_TARGETS_PER_PATH:
                 raise GeometryError(
                     f"path {self.name!r} would have more than {tol.MAX_TARGETS_PER_PATH:,} targets "
                     f"(reached at segment {i}); use larger steps or split the path"
                 )
-            q = orient(seg.orientations, sample.key_s, sample.s)
+            samples.append(sampled)
+        del sampled
+        poses = np.empty((total, 4, 4))
+        s_all = np.empty(total)
+        seg_ids = np.empty(total, dtype=np.int64)
+        chords = np.empty(max(total - 1, 0))
+        at = c_at = 0
+        offset = 0.0
+        for i, seg in enumerate(self.segments):
+            held = samples[i]
+            assert held is not None
+            samples[i] = None  # its memory goes once it is written
+            sample = held
             first = 0 if i == 0 else 1
-            positions.append(sample.positions[first:])
-            quats.append(q[first:])
-            s_all.append(offset + sample.s[first:])
-            seg_ids.append(np.full(len(sample.s) - first, i, dtype=np.int64))
-            chords.append(sample.chord_error)
+            n = len(sample.s) - first
+            for lo in range(first, len(sample.s), _BLOCK):
+                hi = min(len(sample.s), lo + _BLOCK)
+                q = orient(seg.orientations, sample.key_s, sample.s[lo:hi])
+                poses_from(sample.positions[lo:hi], q, out=poses[at + lo - first : at + hi - first])
+            np.add(sample.s[first:], offset, out=s_all[at : at + n])
+            seg_ids[at : at + n] = i
+            chords[c_at : c_at + len(sample.chord_error)] = sample.chord_error
+            c_at += len(sample.chord_error)
             offset += float(sample.s[-1])
-        poses = poses_from(np.concatenate(positions), np.concatenate(quats))
-        targets = Targets(
-            _readonly(poses),
-            _readonly(np.concatenate(s_all)),
-            _readonly(np.concatenate(seg_ids)),
-            _readonly(np.concatenate(chords)),
-        )
+            at += n
+        targets = Targets(_readonly(poses), _readonly(s_all), _readonly(seg_ids), _readonly(chords))
         return with_process_angles(targets, self) if process else targets
 
 

@@ -1,0 +1,231 @@
+"""The faster code paths give the results of the plain ones they replace: discretizing in place,
+the contact loop in plain floats, the scalar Fuzzy inference, exporters formatting from Python
+floats, the streamed JSON table. Each reference below is the earlier code path, written out."""
+
+from __future__ import annotations
+
+import importlib
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cadpath import ArcSegment, LinearSegment, NagataSegment, Path
+from cadpath.control.contact import ContactSettings, Gains, simulate, surface_height
+from cadpath.control.fuzzy import PI, FuzzyPI, infer
+from cadpath.export.job import ExportJob
+from cadpath.export.rotations import euler_zyx_deg
+from cadpath.export.tables import table_csv, table_json
+from cadpath.path.orientation import poses_from
+from cadpath.path.targets import orient
+
+# the modules (the package exports functions of the same names)
+krl, rapid, urscript = (importlib.import_module(f"cadpath.export.{m}") for m in ("krl", "rapid", "urscript"))
+
+
+def _old_discretize(path: Path):
+    """The earlier Path.discretize: per-segment arrays, concatenated at the end."""
+    positions, quats, s_all, seg_ids, chords = [], [], [], [], []
+    offset = 0.0
+    for i, seg in enumerate(path.segments):
+        sample = seg.sample()
+        q = orient(seg.orientations, sample.key_s, sample.s)
+        first = 0 if i == 0 else 1
+        positions.append(sample.positions[first:])
+        quats.append(q[first:])
+        s_all.append(offset + sample.s[first:])
+        seg_ids.append(np.full(len(sample.s) - first, i, dtype=np.int64))
+        chords.append(sample.chord_error)
+        offset += float(sample.s[-1])
+    poses = poses_from(np.concatenate(positions), np.concatenate(quats))
+    return poses, np.concatenate(s_all), np.concatenate(seg_ids), np.concatenate(chords)
+
+
+def _random_quat(rng):
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _random_path(seed: int, n: int) -> Path:
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-0.3, 0.3, 3)
+    segs = []
+    for _ in range(n):
+        kind = rng.integers(3)
+        step = float(rng.uniform(0.002, 0.02))
+        d1, d2 = rng.normal(size=3) * 0.05, rng.normal(size=3) * 0.05
+        if kind == 0:
+            segs.append(LinearSegment([p, p + d1], orientations=[_random_quat(rng), _random_quat(rng)], step=step))
+            p = p + d1
+        else:
+            mid, end = p + d1, p + d1 + d2
+            if np.linalg.norm(np.cross(d1, d1 + d2)) < 1e-4 * np.linalg.norm(d1) * np.linalg.norm(d1 + d2):
+                continue
+            cls = ArcSegment if kind == 1 else NagataSegment
+            quats = [_random_quat(rng) for _ in range(3)]
+            try:
+                seg = cls([p, mid, end], orientations=quats, step=step)
+                seg.sample()
+            except ValueError:
+                continue
+            segs.append(seg)
+            p = end
+    if not segs:
+        segs.append(LinearSegment([p, p + 0.1], step=0.01))
+    return Path(segs)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 8))
+def test_discretizing_in_place_gives_the_same_targets(seed, n):
+    path = _random_path(seed, n)
+    new = path.discretize(process=False)
+    poses, s, seg, chord = _old_discretize(path)
+    np.testing.assert_array_equal(new.poses, poses)  # the same operations: the same bits
+    np.testing.assert_array_equal(new.s, s)
+    np.testing.assert_array_equal(new.segment, seg)
+    np.testing.assert_array_equal(new.chord, chord)
+
+
+def test_a_long_segment_is_oriented_in_blocks_with_the_same_result():
+    seg = ArcSegment(
+        [[0.0, 0.0, 0.0], [0.3, 0.3, 0.0], [0.6, 0.0, 0.1]],
+        orientations=[_random_quat(np.random.default_rng(k)) for k in range(3)],
+        step=3e-6,  # some 200,000 targets: several orientation blocks
+    )
+    path = Path([LinearSegment([[-0.1, 0.0, 0.0], [0.0, 0.0, 0.0]], step=1e-5), seg])
+    new = path.discretize(process=False)
+    assert len(new) > 150_000
+    np.testing.assert_array_equal(new.poses, _old_discretize(path)[0])
+
+
+def _old_simulate_forces(length, controller, st_, g):
+    """The earlier contact loop, numpy scalars included (alpha from np.exp)."""
+    m = int(np.ceil(length / (st_.speed * st_.period))) + 1
+    t = np.arange(m, dtype=np.float64) * st_.period
+    s = np.minimum(t * st_.speed, length)
+    h = surface_height(s, st_)
+    noise = np.random.default_rng(st_.seed + 1_000_003).normal(0.0, st_.noise, m) if st_.noise > 0 else np.zeros(m)
+    ctrl = None
+    if controller == "fuzzy-pi":
+        ctrl = FuzzyPI(g.k_p, g.k_i, g.k_x, g.rules, g.method, -st_.correction_limit, st_.correction_limit)
+    elif controller == "pi":
+        ctrl = PI(g.k_p, g.k_i, g.k_x, -st_.correction_limit, st_.correction_limit)
+    preload = st_.force_setpoint / st_.stiffness
+    alpha = 1.0 - np.exp(-st_.period / st_.lag)
+    k, c, fd, dt = st_.stiffness, st_.damping, st_.force_setpoint, st_.period
+    f_true, f_meas, u_log = np.zeros(m), np.zeros(m), np.zeros(m)
+    x, u = preload, 0.0
+    delta_prev = x + h[0]
+    in_stop = False
+    hl, nl = h.tolist(), noise.tolist()
+    for i in range(m):
+        if in_stop:
+            if k * (preload + hl[i]) < st_.restart_force:
+                in_stop = False
+                x, u = preload, 0.0
+                if ctrl is not None:
+                    ctrl.reset(0.0)
+                delta_prev = x + hl[i]
+            continue
+        x += alpha * (preload + u - x)
+        delta = x + hl[i]
+        f = k * delta + c * (delta - delta_prev) / dt if delta > 0 else 0.0
+        f = f if f > 0.0 else 0.0
+        delta_prev = delta
+        f_true[i] = f
+        fm = f + nl[i]
+        f_meas[i] = fm
+        if f > st_.max_force:
+            in_stop = True
+            u_log[i] = u
+            continue
+        if ctrl is not None:
+            u = ctrl.step(fd, fm)
+        u_log[i] = u
+    return f_true, f_meas, u_log
+
+
+@pytest.mark.parametrize("controller", ["none", "pi", "fuzzy-pi"])
+@pytest.mark.parametrize("seed", [0, 7])
+def test_the_contact_loop_in_plain_floats_traces_the_same_run(controller, seed):
+    settings_ = ContactSettings(seed=seed, max_force=14.0, restart_force=9.0, roughness=0.0006)  # with safety stops
+    gains = Gains()
+    run = simulate(0.05, controller, settings_, gains)
+    f_true, f_meas, u_log = _old_simulate_forces(0.05, controller, settings_, gains)
+    np.testing.assert_array_equal(run.force_true, f_true)
+    np.testing.assert_array_equal(run.force, f_meas)
+    np.testing.assert_array_equal(run.u, u_log)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(-1.5, 1.5, allow_nan=False),
+    st.floats(-1.5, 1.5, allow_nan=False),
+    st.sampled_from(["max-min", "sum-product"]),
+    st.sampled_from(["paper", "macvicar-whelan"]),
+)
+def test_scalar_inference_matches_the_array_path(e, de, method, rules):
+    scalar = infer(e, de, rules, method=method)
+    array = infer(np.array([e]), np.array([de]), rules, method=method)[0]
+    assert isinstance(scalar, float) and scalar == pytest.approx(array, abs=1e-12)
+
+
+def test_scalar_inference_refuses_what_the_array_path_refuses():
+    with pytest.raises(ValueError, match="e and de must be finite"):
+        infer(float("nan"), 0.0)
+    with pytest.raises(ValueError, match="method must be one of"):
+        infer(0.1, 0.2, method="mean")
+
+
+def _job(n=40, seed=3):
+    rng = np.random.default_rng(seed)
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    from scipy.spatial.transform import Rotation
+
+    poses[:, :3, :3] = Rotation.random(n, random_state=seed).as_matrix()
+    poses[:, :3, 3] = rng.uniform(-0.6, 0.6, (n, 3))
+    poses[0, :3, 3] = [-0.0, 1e-12, 123.456789]  # negative zero, tiny and large numbers
+    return ExportJob("p", poses, "wobj1", s=np.cumsum(rng.uniform(0, 0.01, n)), segment=np.arange(n) // 7)
+
+
+def _old_csv_rows(job):
+    from cadpath.export.rotations import convert
+
+    pos, rot = job.positions * 1000.0, convert(job.poses[:, :3, :3], "euler_zyx")
+    out = []
+    for i in range(len(pos)):
+        vals = ",".join(f"{v:.9f}" for v in (job.s[i] * 1000.0, *pos[i], *rot[i]))
+        out.append(f"{i},{int(job.segment[i])},{vals}")
+    return out
+
+
+def test_exporters_format_the_same_bytes_from_python_floats():
+    job = _job()
+    rows = [ln for ln in table_csv(job, units="mm", rotation="euler_zyx").splitlines() if ln[:1].isdigit()]
+    assert rows == _old_csv_rows(job)
+    poses = job.poses
+
+    def old_frame(pose):  # the earlier KRL frame: one pose at a time, numpy scalars
+        a, b, c = euler_zyx_deg(pose[None, :3, :3])[0]
+        x, y, z = pose[:3, 3] * 1000.0
+        return f"{{X {x:.6f},Y {y:.6f},Z {z:.6f},A {a:.9f},B {b:.9f},C {c:.9f}}}"
+
+    assert krl._frames(poses) == [old_frame(p) for p in poses]
+    values = poses[:, :3, 3].reshape(-1)
+    assert urscript._pose(values) == "p[" + ", ".join(f"{v:.{urscript._DIGITS}f}" for v in values) + "]"
+    assert rapid._vec(values) == "[" + ",".join(f"{v:.6f}" for v in values) + "]"
+
+
+def test_the_json_table_streams_rows_and_parses_to_the_same_document():
+    job = _job()
+    text = table_json(job, units="mm")
+    doc = json.loads(text)
+    assert doc["format"] == "cadpath-targets" and doc["frame"] == "wobj1" and len(doc["targets"]) == len(job.poses)
+    np.testing.assert_array_equal([t["position"] for t in doc["targets"]], job.positions * 1000.0)
+    assert [t["index"] for t in doc["targets"]] == list(range(len(job.poses)))
+    assert text.count("\n") < 60 + len(job.poses)  # a line a target, not one a number
+    one = json.loads(table_json(_job(n=1)))
+    assert len(one["targets"]) == 1 and one["targets"][0]["index"] == 0
