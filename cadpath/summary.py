@@ -42,8 +42,8 @@ def segment_rows(path: Path, targets: Targets, surface: Any = None) -> list[Segm
         steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         dev = segment_deviation(seg, pts)
         if dev is None and surface is not None:
-            closest, _, _ = surface.closest(pts)
-            dev = np.linalg.norm(pts - closest, axis=1)
+            on_surface, _ = surface.surface_along(pts, targets.poses[idx, :3, 2])  # along the tool axis
+            dev = np.linalg.norm(pts - on_surface, axis=1)
         chord = None if targets.chord is None else targets.chord[idx[:-1]]
         kind = seg.kind if seg.kind != "nagata" else f"nagata ({'normals' if len(seg.points) == 2 else '3 points'})"
         rows.append(

@@ -225,7 +225,9 @@ def test_projection_puts_the_demo_targets_on_the_surface():
         assert gap.max() <= 1e-6, (mode, gap.max())
         assert gap_before.max() > 1e-3  # the arcs and Nagata curves sank into the part before
         normals = cell.surface_normals(moved.positions)
-        np.testing.assert_allclose(moved.poses[:, :3, 2], -normals, atol=1e-9)
+        # the axis hit and the closest point can lie on neighbouring triangles at their shared
+        # edge, whose interpolated normals differ there by some 1e-7
+        np.testing.assert_allclose(moved.poses[:, :3, 2], -normals, atol=1e-6)
 
 
 def test_a_projection_that_misses_names_the_target():

@@ -5,6 +5,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import trimesh
 import pytest
 
 from cadpath.project import Project, ProjectError, dump_project, parse_project, read_project, resolve_mesh, save_project
@@ -186,8 +187,24 @@ def test_demo_targets_surface_orientation_follows_the_normal():
     doc = project.path_doc("seam")
     surface = [i for i, s in enumerate(doc.segments) if s.orientation == "surface"]
     idx = np.flatnonzero(np.isin(targets.segment, surface))
-    normals = project.cell().surface_normals(targets.positions[idx])
-    np.testing.assert_allclose(targets.poses[idx, :3, 2], -normals, atol=1e-9)
+    # the surface where each target's Slerped tool axis meets it, found here with trimesh's own
+    # rays on the world mesh: the tool axis is the inward normal there
+    data = project.doc.model_dump(mode="json")
+    for seg in data["paths"][0]["segments"]:
+        seg["orientation"] = "slerp"
+    slerped = project.derive(parse_project(data, "demo")).targets("seam")
+    cell = project.cell()
+    world = trimesh.util.concatenate(list(cell.world_meshes().values()))
+    pts, axes = targets.positions[idx], slerped.poses[idx, :3, 2]
+    locs, rays, _ = world.ray.intersects_location(pts - 0.01 * axes, axes, multiple_hits=True)
+    off = np.abs(np.einsum("ij,ij->i", locs - (pts - 0.01 * axes)[rays], axes[rays]) - 0.01)
+    best = {}
+    for r, o, loc in zip(rays, off, locs, strict=True):
+        if r not in best or o < best[r][0]:
+            best[r] = (o, loc)
+    hits = np.array([best[r][1] for r in range(len(idx))])
+    normals = cell.surface_normals(hits)
+    np.testing.assert_allclose(targets.poses[idx, :3, 2], -normals, atol=1e-6)
     q = targets.quaternions
     turn = 2 * np.arccos(np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 0, 1))
     assert turn.max() < 0.1  # the tool turns smoothly, no spin at the segment junctions

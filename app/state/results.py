@@ -172,8 +172,8 @@ def _derive(project: Project, name: str) -> Derived:
         kinds.append(kind_of(seg.kind, len(seg.points), getattr(seg, "normals", None) is not None).mode)
         d = segment_deviation(seg, targets.positions[idx])
         if d is None:  # a curve from surface normals stands for the surface: measure from it
-            closest, _, _ = project.cell().closest(targets.positions[idx])
-            d = np.linalg.norm(targets.positions[idx] - closest, axis=1)
+            on_surface, _ = project.cell().surface_along(targets.positions[idx], targets.poses[idx, :3, 2])
+            d = np.linalg.norm(targets.positions[idx] - on_surface, axis=1)
         elif len(seg.points) == 3:
             pct[idx] = 100.0 * d / circle_from_points(*seg.points).radius
         dev[idx] = d

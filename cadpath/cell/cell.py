@@ -158,6 +158,71 @@ class Cell:
         part_idx, _ = self._part_of(np.asarray(tris, dtype=np.int64))
         return closest, normals, [self._names[i] for i in part_idx]
 
+    def along_axis(self, points: Any, axes: Any, reach: float) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Where the line through each point along its axis meets the surface nearest the point
+        (ahead or behind, within ``reach``), with the smooth outward normal there.
+
+        One batch of rays through the cell's ray engine (Embree with embreex), the hit refined on
+        its triangle's plane in float64; the normal is :meth:`closest`'s (interpolated corner
+        normals) on the hit triangle. Far faster than :meth:`closest` for many points, and the
+        same point and normal where both find the same triangle.
+
+        Args:
+            points: shape (N, 3), world frame [m].
+            axes: unit directions, shape (N, 3) (e.g. the tool z of targets).
+            reach: largest distance from the point along the axis [m].
+
+        Returns:
+            ``(hits (N, 3) [m], normals (N, 3), found (N,))``; rows not found are NaN.
+        """
+        pts = as_points(points, "points")
+        ax = as_points(axes, "axes")
+        n = len(pts)
+        hits = np.full((n, 3), np.nan)
+        normals = np.full((n, 3), np.nan)
+        found = np.zeros(n, dtype=bool)
+        if self._world is None or n == 0:
+            return hits, normals, found
+        origins = pts - ax * reach
+        with self._lock:
+            if self._intersector is None:
+                self._intersector = self._world.ray
+            if self._corners is None:
+                self._corners = _corner_normals(self._world)
+            locs, rays, tris = self._intersector.intersects_location(origins, ax, multiple_hits=True)
+        if len(rays) == 0:
+            return hits, normals, found
+        # refine each hit on its triangle's plane in float64 (the engine may work in float32)
+        fn = np.asarray(self._world.face_normals, dtype=np.float64)[tris]
+        v0 = np.asarray(self._world.vertices, dtype=np.float64)[np.asarray(self._world.faces)[tris, 0]]
+        d = ax[rays]
+        denom = np.einsum("ij,ij->i", fn, d)
+        t_engine = np.einsum("ij,ij->i", locs - origins[rays], d)
+        safe = np.abs(denom) > 1e-12
+        t_hit = np.where(safe, np.einsum("ij,ij->i", fn, v0 - origins[rays]) / np.where(safe, denom, 1.0), t_engine)
+        off = np.abs(t_hit - reach)
+        order = np.lexsort((off, rays))
+        first = order[np.r_[True, rays[order][1:] != rays[order][:-1]]]
+        keep = first[off[first] <= reach]
+        r = rays[keep]
+        p = origins[r] + t_hit[keep, None] * ax[r]
+        tri = tris[keep]
+        bary = trimesh.triangles.points_to_barycentric(self._world.triangles[tri], p)
+        nrm = np.einsum("nk,nkj->nj", bary, self._corners[tri])
+        length = np.linalg.norm(nrm, axis=1, keepdims=True)
+        nrm = np.where(length > 1e-9, nrm / np.where(length > 1e-9, length, 1.0), self._world.face_normals[tri])
+        hits[r], normals[r], found[r] = p, nrm, True
+        return hits, normals, found
+
+    def surface_along(self, points: Any, axes: Any, reach: float = 0.01) -> tuple[FloatArray, FloatArray]:
+        """Surface points and normals for targets on or near the surface: along each target's
+        axis (:meth:`along_axis`), the closest point (:meth:`closest`) where the axis misses."""
+        hits, normals, found = self.along_axis(points, axes, reach)
+        if not found.all():
+            miss = np.flatnonzero(~found)
+            hits[miss], normals[miss], _ = self.closest(np.asarray(points)[miss])
+        return hits, normals
+
     def surface_normals(self, points: Any) -> FloatArray:
         """Outward unit surface normals (N, 3) at the surface points nearest ``points`` (N, 3) [m]."""
         return self.closest(points)[1]

@@ -92,14 +92,16 @@ def rapid(job: ExportJob) -> str:
     if job.home is not None:
         lines.append(f"  CONST jointtarget {home} := [{_vec(np.degrees(job.home))},{EXTAX}];")
 
-    def robtarget(name: str, pose: np.ndarray) -> None:
-        q = quaternions(pose[None, :3, :3])[0]
-        lines.append(f"  CONST robtarget {name} := [{_vec(pose[:3, 3] * _MM)},{_vec(q, 9)},[0,0,0,0],{EXTAX}];")
-
+    named: list[tuple[str, np.ndarray]] = []
     for m in moves:
         if m.via is not None:
-            robtarget(f"{pp}{m.tag}v", m.via)
-        robtarget(f"{pp}{m.tag}", m.pose)
+            named.append((f"{pp}{m.tag}v", m.via))
+        named.append((f"{pp}{m.tag}", m.pose))
+    stack = np.array([pose for _, pose in named])
+    # converted in one batch, formatted from Python floats (the same bytes as one at a time)
+    xyz, quat = (stack[:, :3, 3] * _MM).tolist(), quaternions(stack[:, :3, :3]).tolist()
+    for (name, _), p, q in zip(named, xyz, quat, strict=True):
+        lines.append(f"  CONST robtarget {name} := [{_vec(p)},{_vec(q, 9)},[0,0,0,0],{EXTAX}];")
     lines.append(f"  PROC {routine}()")
     lines.append("    ConfJ \\Off;")
     lines.append("    ConfL \\Off;")

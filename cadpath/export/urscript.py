@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from cadpath.export.job import ExportJob
-from cadpath.export.motion import blend_radii
+from cadpath.export.motion import Move, blend_radii
 from cadpath.export.names import Namer
 from cadpath.export.rotations import rotvecs
 
@@ -16,6 +16,11 @@ _R_QUANTUM = 1e-6  # blend radii [m], printed with 6 decimals
 
 def _pose(values: np.ndarray) -> str:
     return "p[" + ", ".join(f"{v:.{_DIGITS}f}" for v in np.asarray(values).tolist()) + "]"  # Python floats: faster
+
+
+def _ends(moves: list[Move]) -> np.ndarray:
+    """The moves' end positions (M, 3) [m]."""
+    return np.array([m.pose[:3, 3] for m in moves])
 
 
 def _joints(q: np.ndarray) -> str:
@@ -62,14 +67,21 @@ def urscript(job: ExportJob) -> str:
     lines.append(f"  {frame} = {_pose(np.concatenate([job.frame[:3, 3], fr_rv]))}")
     if job.home is not None:
         lines.append(f"  movej({_joints(job.home)}, a={qa:.6f}, v={qv:.6f})  # home")
+    targets = [_pose(row) for row in np.column_stack([_ends(moves), rv]).tolist()]
+    circular = [i for i, m in enumerate(moves) if m.kind == "circular"]
+    vias: dict[int, str] = {}
+    if circular:
+        via_poses = np.array([moves[i].via for i in circular])
+        rows = np.column_stack([via_poses[:, :3, 3], rotvecs(via_poses[:, :3, :3])]).tolist()
+        vias = {i: _pose(row) for i, row in zip(circular, rows, strict=True)}
     for i, m in enumerate(moves):
-        target = f"pose_trans({frame}, {_pose(np.concatenate([m.pose[:3, 3], rv[i]]))})"
+        target = f"pose_trans({frame}, {targets[i]})"
         if m.kind == "joint":
             goal = _joints(job.q_approach) if job.q_approach is not None else target
             lines.append(f"  movej({goal}, a={qa:.6f}, v={qv:.6f}, r=0)  # {m.label}")
         elif m.kind == "circular":
             assert m.via is not None
-            via = f"pose_trans({frame}, {_pose(np.concatenate([m.via[:3, 3], rotvecs(m.via[None, :3, :3])[0]]))})"
+            via = f"pose_trans({frame}, {vias[i]})"
             mv = v if m.speed is None else m.speed
             lines.append(f"  movec({via}, {target}, a={a:.6f}, v={mv:.6f}, r={radii[i]:.6f}, mode=0)  # {m.label}")
         else:

@@ -274,7 +274,8 @@ def surface_oriented(targets: Targets, segments: list[int], cell: Cell) -> Targe
     idx = np.flatnonzero(np.isin(targets.segment, segments))
     if idx.size == 0:
         return targets
-    _, normals, _ = cell.closest(targets.positions[idx])
+    # the surface along each target's tool axis (one batch of rays), the closest point where it misses
+    _, normals = cell.surface_along(targets.positions[idx], targets.poses[idx, :3, 2])
     poses = targets.poses.copy()
     poses[idx, :3, :3] = rotations_from_approach(-normals, targets.poses[idx, :3, 0])
     poses.flags.writeable = False
@@ -302,22 +303,11 @@ def projected(targets: Targets, segments: list[int], cell: Cell, mode: str, owne
         return targets
     pts = targets.positions[idx]
     if mode == "closest":
-        hits = cell.closest(pts)[0]
+        hits, normals, _ = cell.closest(pts)
     else:
-        axis = targets.poses[idx, :3, 2]
-        hits = np.full_like(pts, np.nan)
-        best = np.full(len(pts), np.inf)
-        for sign in (1.0, -1.0):
-            for mesh in cell.world_meshes().values():
-                loc, ray, _ = mesh.ray.intersects_location(pts, sign * axis, multiple_hits=True)
-                if len(ray) == 0:
-                    continue
-                dist = np.linalg.norm(loc - pts[ray], axis=1)
-                order = np.lexsort((dist, ray))
-                for r, d, p in zip(ray[order], dist[order], loc[order], strict=True):
-                    if d < best[r]:
-                        best[r], hits[r] = d, p
-        far = np.flatnonzero(~(best <= MAX_PROJECTION))
+        # the nearer hit ahead of or behind the target along its tool axis, one batch of rays
+        hits, normals, found = cell.along_axis(pts, targets.poses[idx, :3, 2], MAX_PROJECTION)
+        far = np.flatnonzero(~found)
         if far.size:
             k = int(idx[far[0]])
             seg = int(targets.segment[k]) if owner is None else owner[int(targets.segment[k])]
@@ -326,7 +316,6 @@ def projected(targets: Targets, segments: list[int], cell: Cell, mode: str, owne
                 f"{MAX_PROJECTION * 1e3:.0f} mm ({far.size} such target{'s' if far.size != 1 else ''}); "
                 "use projection 'closest' or 'none'"
             )
-    _, normals, _ = cell.closest(hits)
     poses = targets.poses.copy()
     poses[idx, :3, 3] = hits
     poses[idx, :3, :3] = rotations_from_approach(-normals, targets.poses[idx, :3, 0])

@@ -147,7 +147,8 @@ class SegmentDoc(_Model):
 
         counts = SEGMENT_KINDS[self.kind].n_points  # each kind says how many key points it takes
         if n not in counts:
-            raise ValueError(f"a {self.kind} segment takes {' or '.join(map(str, counts))} points, got {n}")
+            article = "an" if self.kind[0] in "aeiou" else "a"
+            raise ValueError(f"{article} {self.kind} segment takes {' or '.join(map(str, counts))} points, got {n}")
         if self.kind == "nagata" and n == 2 and self.normals is None:
             raise ValueError("a two-point nagata segment needs 'normals' at its two points")
         if self.normals is not None and not (self.kind == "nagata" and n == 2):
