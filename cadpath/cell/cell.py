@@ -158,9 +158,14 @@ class Cell:
         part_idx, _ = self._part_of(np.asarray(tris, dtype=np.int64))
         return closest, normals, [self._names[i] for i in part_idx]
 
-    def along_axis(self, points: Any, axes: Any, reach: float) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    def along_axis(
+        self, points: Any, axes: Any, reach: float, *, nearest: bool = True
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
         """Where the line through each point along its axis meets the surface nearest the point
-        (ahead or behind, within ``reach``), with the smooth outward normal there.
+        (ahead or behind, within ``reach``), with the smooth outward normal there; with
+        ``nearest=False`` the first surface the axis meets from ``reach`` behind the point (one
+        hit a ray: several times faster, the same for points on or near a surface seen from
+        outside).
 
         One batch of rays through the cell's ray engine (Embree with embreex), the hit refined on
         its triangle's plane in float64; the normal is :meth:`closest`'s (interpolated corner
@@ -189,7 +194,13 @@ class Cell:
                 self._intersector = self._world.ray
             if self._corners is None:
                 self._corners = _corner_normals(self._world)
-            locs, rays, tris = self._intersector.intersects_location(origins, ax, multiple_hits=True)
+            if nearest:
+                locs, rays, tris = self._intersector.intersects_location(origins, ax, multiple_hits=True)
+            else:
+                first_tri = np.asarray(self._intersector.intersects_first(origins, ax), dtype=np.int64)
+                rays = np.flatnonzero(first_tri >= 0)
+                tris = first_tri[rays]
+                locs = None
         if len(rays) == 0:
             return hits, normals, found
         # refine each hit on its triangle's plane in float64 (the engine may work in float32)
@@ -197,13 +208,17 @@ class Cell:
         v0 = np.asarray(self._world.vertices, dtype=np.float64)[np.asarray(self._world.faces)[tris, 0]]
         d = ax[rays]
         denom = np.einsum("ij,ij->i", fn, d)
-        t_engine = np.einsum("ij,ij->i", locs - origins[rays], d)
         safe = np.abs(denom) > 1e-12
-        t_hit = np.where(safe, np.einsum("ij,ij->i", fn, v0 - origins[rays]) / np.where(safe, denom, 1.0), t_engine)
+        t_plane = np.einsum("ij,ij->i", fn, v0 - origins[rays]) / np.where(safe, denom, 1.0)
+        t_engine = t_plane if locs is None else np.einsum("ij,ij->i", locs - origins[rays], d)
+        t_hit = np.where(safe, t_plane, t_engine)
         off = np.abs(t_hit - reach)
-        order = np.lexsort((off, rays))
-        first = order[np.r_[True, rays[order][1:] != rays[order][:-1]]]
-        keep = first[off[first] <= reach]
+        if nearest:
+            order = np.lexsort((off, rays))
+            first = order[np.r_[True, rays[order][1:] != rays[order][:-1]]]
+        else:
+            first = np.arange(len(rays))
+        keep = first[(off[first] <= reach) & safe[first]]
         r = rays[keep]
         p = origins[r] + t_hit[keep, None] * ax[r]
         tri = tris[keep]
@@ -217,7 +232,7 @@ class Cell:
     def surface_along(self, points: Any, axes: Any, reach: float = 0.01) -> tuple[FloatArray, FloatArray]:
         """Surface points and normals for targets on or near the surface: along each target's
         axis (:meth:`along_axis`), the closest point (:meth:`closest`) where the axis misses."""
-        hits, normals, found = self.along_axis(points, axes, reach)
+        hits, normals, found = self.along_axis(points, axes, reach, nearest=False)
         if not found.all():
             miss = np.flatnonzero(~found)
             hits[miss], normals[miss], _ = self.closest(np.asarray(points)[miss])
