@@ -229,3 +229,91 @@ def test_the_json_table_streams_rows_and_parses_to_the_same_document():
     assert text.count("\n") < 60 + len(job.poses)  # a line a target, not one a number
     one = json.loads(table_json(_job(n=1)))
     assert len(one["targets"]) == 1 and one["targets"][0]["index"] == 0
+
+
+def _old_run(chooser, q_start):
+    """The earlier chooser's run: each branch run unwrapped in one pass."""
+    from cadpath.reach.check import _nearest_within
+    from cadpath.robot import ur_ik
+
+    self = chooser
+    n = len(self.q)
+    lower, upper = self.robot.lower, self.robot.upper
+    out = np.zeros((n, 6))
+    branch = np.full(n, -1, dtype=np.int64)
+    prev, cur, i = q_start, -1, 0
+    while i < n:
+        if cur < 0 or not self.valid[i, cur]:
+            cur = self._pick(i, prev)
+        if cur < 0:
+            out[i] = prev if prev is not None else 0.0
+            i += 1
+            continue
+        j = self._first_invalid(i, cur)
+        run = self.q[i:j, cur]
+        start = run[0] if prev is None else _nearest_within(run[0], prev, lower, upper)
+        diffs = ur_ik.wrap(np.diff(run, axis=0))
+        qrun = start + np.concatenate([np.zeros((1, 6)), np.cumsum(diffs, axis=0)])
+        big = np.flatnonzero(np.max(np.abs(diffs), axis=1) > self.options.max_joint_step)
+        switch = -1
+        if big.size:
+            t = i + int(big[0]) + 1
+            other = self._pick(t, qrun[t - i - 1], exclude=cur)
+            if other >= 0 and np.max(np.abs(ur_ik.wrap(self.q[t, other] - qrun[t - i - 1]))) < np.max(
+                np.abs(diffs[big[0]])
+            ):
+                j, switch = t, other
+        out[i:j] = qrun[: j - i]
+        branch[i:j] = cur
+        prev = out[j - 1]
+        i = j
+        if switch >= 0:
+            cur = switch
+    return out, branch
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    from cadpath.robot import load_robot
+
+    return load_robot("ur5")
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([None, {"elbow": 1}, {"wrist": -1}]))
+def test_the_blockwise_chooser_and_ik_give_the_earlier_verdicts(ur5, seed, config):
+    from scipy.spatial.transform import Rotation
+
+    import cadpath.reach.check as check
+    import cadpath.robot.robot as robot_module
+    from cadpath.reach import check_reachability
+    from cadpath.reach.check import _Chooser, allowed_branches
+    from cadpath.reach.report import ReachOptions
+
+    rng = np.random.default_rng(seed)
+    n = 3000
+    # a wandering tool path: mostly reachable, with jumps, wrist flips and some out of reach
+    pos = np.cumsum(rng.normal(0, 0.004, (n, 3)), axis=0) + [0.4, 0.0, 0.3]
+    pos[rng.integers(0, n, 20)] = [1.5, 0.0, 0.2]
+    rot = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.03, (n, 3)), axis=0)) * Rotation.from_euler(
+        "x", 180, degrees=True
+    )
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    poses[:, :3, :3], poses[:, :3, 3] = rot.as_matrix(), pos
+    sol = ur5.solve_ik(poses)
+    valid = sol.valid & allowed_branches(config)
+    old_q, old_branch = _old_run(_Chooser(sol.q, valid, ur5, ReachOptions()), None)
+    new_q, new_branch = _Chooser(sol.q, valid, ur5, ReachOptions()).run(None)
+    np.testing.assert_array_equal(new_branch, old_branch)
+    np.testing.assert_array_equal(new_q, old_q)
+    # small blocks everywhere: the same report
+    whole = check_reachability(ur5, poses, collisions=False, config=config)
+    keep = check._RUN_BLOCK, robot_module._IK_BLOCK, robot_module._MIN_CHUNK
+    check._RUN_BLOCK, robot_module._IK_BLOCK, robot_module._MIN_CHUNK = 7, 100, 50
+    try:
+        small = check_reachability(ur5, poses, collisions=False, config=config)
+    finally:
+        check._RUN_BLOCK, robot_module._IK_BLOCK, robot_module._MIN_CHUNK = keep
+    np.testing.assert_array_equal(small.q, whole.q)
+    assert list(small.reason) == list(whole.reason) and list(small.detail) == list(whole.detail)
+    assert 0 < whole.ok.mean() < 1

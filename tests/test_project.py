@@ -5,8 +5,8 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import trimesh
 import pytest
+import trimesh
 
 from cadpath.project import Project, ProjectError, dump_project, parse_project, read_project, resolve_mesh, save_project
 

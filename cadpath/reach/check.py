@@ -18,6 +18,8 @@ from cadpath.robot import ur_ik
 from cadpath.robot.robot import Robot, check_poses
 
 _TWO_PI = 2.0 * np.pi
+#: Targets of a branch's run unwrapped at a time (bounds the temporaries of a long run).
+_RUN_BLOCK = 8192
 _CONFIG_KEYS = ("shoulder", "wrist", "elbow")
 
 
@@ -75,6 +77,42 @@ class _Chooser:
         dist = [float(np.max(np.abs(ur_ik.wrap(self.q[i, b] - prev)))) for b in cands]
         return cands[int(np.argmin(dist))]
 
+    def _follow(
+        self, i: int, j: int, cur: int, prev: FloatArray | None, out: FloatArray, lower: FloatArray, upper: FloatArray
+    ) -> tuple[int, int]:
+        """Write branch ``cur`` from target i to j (its first invalid target) into ``out``, joint
+        angles unwrapped along the way; at the run's first jump above the step limit, stop there
+        when another branch continues with a smaller jump. Returns the end and the new branch
+        (-1: none).
+
+        Works in blocks of :data:`_RUN_BLOCK` targets (the sums carried from block to block, so
+        the result is the one of a single pass to the bit).
+        """
+        q = self.q
+        start = q[i, cur] if prev is None else _nearest_within(q[i, cur], prev, lower, upper)
+        out[i] = start + 0.0  # as start + the empty sum
+        carry = np.zeros((1, 6))  # the running sum of the wrapped steps (0 at the run's start)
+        first_jump = True
+        a = i + 1
+        while a < j:
+            b = min(j, a + _RUN_BLOCK)
+            diffs = ur_ik.wrap(q[a:b, cur] - q[a - 1 : b - 1, cur])
+            sums = np.cumsum(np.concatenate([carry, diffs]), axis=0)[1:]
+            out[a:b] = start + sums
+            if first_jump:
+                big = np.flatnonzero(np.max(np.abs(diffs), axis=1) > self.options.max_joint_step)
+                if big.size:  # a jump inside the run: is another branch continuous there?
+                    first_jump = False
+                    t = a + int(big[0])
+                    other = self._pick(t, out[t - 1], exclude=cur)
+                    if other >= 0 and np.max(np.abs(ur_ik.wrap(q[t, other] - out[t - 1]))) < np.max(
+                        np.abs(diffs[big[0]])
+                    ):
+                        return t, other
+            carry = sums[-1:]
+            a = b
+        return j, -1
+
     def run(self, q_start: FloatArray | None) -> tuple[FloatArray, NDArray[np.int64]]:
         n = len(self.q)
         lower, upper = self.robot.lower, self.robot.upper
@@ -89,20 +127,7 @@ class _Chooser:
                 i += 1
                 continue
             j = self._first_invalid(i, cur)
-            run = self.q[i:j, cur]
-            start = run[0] if prev is None else _nearest_within(run[0], prev, lower, upper)
-            diffs = ur_ik.wrap(np.diff(run, axis=0))
-            qrun = start + np.concatenate([np.zeros((1, 6)), np.cumsum(diffs, axis=0)])
-            big = np.flatnonzero(np.max(np.abs(diffs), axis=1) > self.options.max_joint_step)
-            switch = -1
-            if big.size:  # a jump inside the run: is another branch continuous there?
-                t = i + int(big[0]) + 1
-                other = self._pick(t, qrun[t - i - 1], exclude=cur)
-                if other >= 0 and np.max(np.abs(ur_ik.wrap(self.q[t, other] - qrun[t - i - 1]))) < np.max(
-                    np.abs(diffs[big[0]])
-                ):
-                    j, switch = t, other
-            out[i:j] = qrun[: j - i]
+            j, switch = self._follow(i, j, cur, prev, out, lower, upper)
             branch[i:j] = cur
             prev = out[j - 1]
             i = j
@@ -147,11 +172,16 @@ def check_reachability(
     mask = allowed_branches(config)
     sol = robot.solve_ik(poses)
     valid = sol.valid & mask
+    any_solved = np.asarray(np.any(sol.solved, axis=1))
+    in_limits = np.asarray(np.any(sol.valid, axis=1))
+    q_all = sol.q
+    del sol  # only the branches' joint angles are needed from here: memory near the result's
     n = len(poses)
     checker = None
     if collisions and n:
         checker = cell if isinstance(cell, CollisionChecker) else CollisionChecker(robot, cell)
-    q, branch = _Chooser(sol.q, valid, robot, opts, checker.colliding if checker else None).run(start)
+    q, branch = _Chooser(q_all, valid, robot, opts, checker.colliding if checker else None).run(start)
+    del q_all, valid
     has = branch >= 0
 
     margin = robot.limit_margin(q)
@@ -172,14 +202,19 @@ def check_reachability(
     checked = collisions
     if checker is not None:
         idx = np.flatnonzero(has)
-        hit = idx[checker.colliding(q[idx])]
+        # in blocks: the link poses of a block at a time
+        hit = np.concatenate(
+            [
+                idx[a : a + _RUN_BLOCK][checker.colliding(q[idx[a : a + _RUN_BLOCK]])]
+                for a in range(0, len(idx), _RUN_BLOCK)
+            ]
+            or [np.zeros(0, dtype=np.int64)]
+        )
         for k in hit:
             pair[k] = checker.first_pair(q[k]) or "collision"
 
     reason = np.full(n, "ok", dtype=object)
     detail = np.full(n, "", dtype=object)
-    any_solved = np.asarray(np.any(sol.solved, axis=1))
-    in_limits = np.asarray(np.any(sol.valid, axis=1))
     for k in np.flatnonzero(~has):
         if not any_solved[k]:
             reason[k] = "unreachable"

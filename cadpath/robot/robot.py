@@ -26,6 +26,8 @@ from cadpath.robot.models import RobotSpec, URParameters, share_dir, spec
 
 _WORKERS = max(1, min(4, os.cpu_count() or 1))
 _MIN_CHUNK = 2048
+#: Largest block of poses solved at once (its temporaries are some 1.5 KB a pose).
+_IK_BLOCK = 8192
 _POOL: ThreadPoolExecutor | None = None
 
 
@@ -154,12 +156,23 @@ class Robot:
         if verify not in ("batch", "pinocchio"):
             raise GeometryError(f"verify must be 'batch' or 'pinocchio', got {verify!r}")
         poses = check_poses(T_world_tool, "T_world_tool")
-        workers = min(_WORKERS, len(poses) // _MIN_CHUNK)
-        if verify == "batch" and workers > 1:
-            # numpy releases the GIL in its loops: chunks of the batch run in parallel threads
-            parts = list(_executor().map(self._solve_ik, np.array_split(poses, 2 * workers), [verify] * (2 * workers)))
-            return IKSolution(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("q", "solved", "in_limits")))
-        return self._solve_ik(poses, verify)
+        n = len(poses)
+        if verify != "batch" or n <= _MIN_CHUNK:
+            return self._solve_ik(poses, verify)
+        # blocks of poses written into the result: the temporaries stay a block's size; numpy
+        # releases the GIL in its loops, so the blocks run in parallel threads
+        q = np.empty((n, 8, 6))
+        solved = np.empty((n, 8), dtype=bool)
+        in_limits = np.empty((n, 8), dtype=bool)
+        block = max(_MIN_CHUNK, min(_IK_BLOCK, -(-n // (2 * _WORKERS))))
+
+        def solve(a: int) -> None:
+            b = min(n, a + block)
+            part = self._solve_ik(poses[a:b], verify)
+            q[a:b], solved[a:b], in_limits[a:b] = part.q, part.solved, part.in_limits
+
+        list(_executor().map(solve, range(0, n, block)))
+        return IKSolution(q, solved, in_limits)
 
     def _solve_ik(self, poses: FloatArray, verify: str) -> IKSolution:
         flange = self.tool_to_flange_in_base(poses)
