@@ -89,6 +89,10 @@ def numpy_write(n: int) -> tuple[np.ndarray, ...]:
 
 
 def bench_discretize(max_exp: int) -> None:
+    from cadpath import tolerances
+
+    # the library refuses paths over 2 million targets (the studio's safety limit): lifted here
+    tolerances.MAX_TARGETS_PER_SEGMENT = tolerances.MAX_TARGETS_PER_PATH = 10**8
     print("1. discretize (line, arc, Nagata), time and peak memory against the result's size")
     print(
         f"{'targets':>10} {'ours s':>8} {'old s':>8} {'numpy s':>8} {'ours/np':>7} {'B/target':>8} {'peak/res':>8} {'old peak/res':>12}"
@@ -150,7 +154,7 @@ def bench_surface(max_exp: int) -> None:
     project = Project.open(ROOT / "assets" / "demo" / "project.json")
     cell = project.cell()
     seam = project.targets("seam")
-    cell.along_axis(seam.positions[:10], seam.poses[:10, :3, 2], 0.01)  # build the ray engine and normals once
+    cell.along_axis(seam.positions[:10], seam.poses[:10, :3, 2], 0.01)  # the ray engine and normals, built once
     cell.closest(seam.positions[:10])
     print(
         f"{'targets':>10} {'rays s':>8} {'closest s':>10} {'ratio':>7} {'same face':>10} {'max diff (same face) m':>23}"
@@ -161,9 +165,10 @@ def bench_surface(max_exp: int) -> None:
         pts = np.ascontiguousarray(seam.positions[idx])
         axes = np.ascontiguousarray(seam.poses[idx, :3, 2])
         on = cell.closest(pts)[0]  # points on the surface: both queries should find them
-        rays_t = best_of(lambda on=on, axes=axes: cell.along_axis(on, axes, 0.01), 1)
+        # one ray a target, as the surface orientation casts them
+        rays_t = best_of(lambda on=on, axes=axes: cell.along_axis(on, axes, 0.01, nearest=False), 1)
         closest_t = best_of(lambda on=on: cell.closest(on), 1)
-        hits, normals, found = cell.along_axis(on, axes, 0.01)
+        hits, normals, found = cell.along_axis(on, axes, 0.01, nearest=False)
         near, cn, _ = cell.closest(on)
         same = found & np.all(np.abs(normals - cn) < 1e-6, axis=1)
         diff = float(np.max(np.linalg.norm(hits[same] - near[same], axis=1), initial=0.0))

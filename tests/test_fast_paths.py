@@ -227,6 +227,8 @@ def test_the_json_table_streams_rows_and_parses_to_the_same_document():
     np.testing.assert_array_equal([t["position"] for t in doc["targets"]], job.positions * 1000.0)
     assert [t["index"] for t in doc["targets"]] == list(range(len(job.poses)))
     assert text.count("\n") < 60 + len(job.poses)  # a line a target, not one a number
+    rows = [ln.strip().rstrip(",") for ln in text.splitlines() if ln.strip().startswith('{"index"')]
+    assert rows == [json.dumps(t) for t in doc["targets"]]  # each row as json.dumps writes it
     one = json.loads(table_json(_job(n=1)))
     assert len(one["targets"]) == 1 and one["targets"][0]["index"] == 0
 

@@ -75,8 +75,9 @@ def table_json(job: ExportJob, *, units: str = "m", rotation: str = "quaternion"
     }
     # the header indented, one target a line: the indenting encoder is slow on large tables
     head = json.dumps(doc, indent=1)
+    # each row as json.dumps writes it (floats by their repr; all finite), without its per-call cost
     rows = [
-        json.dumps({"index": i, "position": p, "orientation": r})
+        f'{{"index": {i}, "position": [{", ".join(map(repr, p))}], "orientation": [{", ".join(map(repr, r))}]}}'
         for i, (p, r) in enumerate(zip(pos.tolist(), rot.tolist(), strict=True))
     ]
     body = "[\n  " + ",\n  ".join(rows) + "\n ]" if rows else "[]"
