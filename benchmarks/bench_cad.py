@@ -78,6 +78,7 @@ def main() -> None:
                     state.pick(Pick(c, normal, "plate"))
                 state.project._paths.clear()  # cold: as the first pick of this edge (the B-rep stays read)
                 state.project._targets.clear()
+                state._derived.clear()  # the studio's results, keyed by path content, too
                 t0 = time.perf_counter()
                 state.pick(Pick(clicks[-1], normal, "plate"))
                 name = state.selected_path

@@ -69,7 +69,8 @@ def edit_latency(segments: int, edits: int, paths: int = 20) -> tuple[float, flo
         for i in range(edits):
             t0 = time.perf_counter()
             with state.lock:
-                state.set_segment_options(step=0.005 * (1.0 + 0.01 * ((i % 5) + 1)))
+                # a new value every time: no result of an earlier edit can be reused
+                state.set_segment_options(step=0.005 * (1.0 + 0.001 * (i + 1)))
             times.append(time.perf_counter() - t0)
         targets = sum(len(state.derived(p.name).targets) for p in state.doc.paths)
         scratch = []

@@ -46,14 +46,14 @@ def main() -> None:
         n = len(state.derived("seam").targets)
         times = []
         for i in range(args.edits):
-            step = base_step * (1.0 + 0.01 * ((i % 5) + 1))
+            step = base_step * (1.0 + 0.001 * (i + 1))  # a new value every time: nothing cached
             t0 = time.perf_counter()
             state.set_segment_options(step=step)  # what the Step field's callback does
             times.append(time.perf_counter() - t0)
         report = state.reach("seam")
         peer = []
         for i in range(args.peer_edits):
-            step = base_step * (1.0 + 0.01 * ((i % 5) + 1))
+            step = base_step * (1.0 + 0.001 * (i + 1))  # a new value every time: nothing cached
             t0 = time.perf_counter()
             fresh = StudioState.open(folder / "project.json")
             fresh.offered_recovery = None  # the studio's own autosave from the edits above
