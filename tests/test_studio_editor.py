@@ -88,7 +88,22 @@ def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
             f"camera looks at {client.camera.look_at} from {client.camera.position}, not at {look_at} from {position}"
         ) from None
     assert np.allclose(client.camera.position, position, atol=1e-3)
+
+    # the browser's own camera (three.js), not only the server's record of it: compared with a
+    # marker node placed where the camera should be (the browser's world axes are not viser's)
+    studio.server.scene.add_frame("/test/camera", position=tuple(position), show_axes=False)
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/test/camera']", timeout=10000)
+
+    def camera_offset():
+        return page.evaluate(
+            """() => { const m = window.__viserMutable; const V = m.camera.position.constructor;
+               const a = m.nodeRefFromName['/test/camera'].getWorldPosition(new V());
+               return a.distanceTo(m.camera.getWorldPosition(new V())); }"""
+        )
+
+    wait_for(lambda: camera_offset() < 1e-3, what="the browser's camera at the fitted position")
     page.mouse.move(5, 450)
+    time.sleep(1.0)
     screenshot(page, "21_top_view_fitted.png")
     page.get_by_role("button", name="Cell", exact=True).click()
     wait_for(lambda: "view fitted to the cell" in studio.status_text, what="the fit to the cell")
