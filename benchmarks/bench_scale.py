@@ -38,8 +38,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_discretize import build  # noqa: E402
 from timing import best_of  # noqa: E402
 
-from cadpath.path.orientation import poses_from  # noqa: E402
-from cadpath.path.targets import Path, orient  # noqa: E402
+from tests.test_fast_paths import _old_discretize as old_discretize  # noqa: E402  (the earlier code path)
 
 
 def peak_of(fn: Any) -> tuple[int, Any]:
@@ -55,24 +54,6 @@ def peak_of(fn: Any) -> tuple[int, Any]:
 
 
 # -- 1. discretize ---------------------------------------------------------------------------------
-
-
-def old_discretize(path: Path) -> tuple[np.ndarray, ...]:
-    """The earlier ``Path.discretize`` (no process angles): per-segment arrays, then concatenation."""
-    positions, quats, s_all, seg_ids, chords = [], [], [], [], []
-    offset = 0.0
-    for i, seg in enumerate(path.segments):
-        sample = seg.sample()
-        q = orient(seg.orientations, sample.key_s, sample.s)
-        first = 0 if i == 0 else 1
-        positions.append(sample.positions[first:])
-        quats.append(q[first:])
-        s_all.append(offset + sample.s[first:])
-        seg_ids.append(np.full(len(sample.s) - first, i, dtype=np.int64))
-        chords.append(sample.chord_error)
-        offset += float(sample.s[-1])
-    poses = poses_from(np.concatenate(positions), np.concatenate(quats))
-    return poses, np.concatenate(s_all), np.concatenate(seg_ids), np.concatenate(chords)
 
 
 def numpy_write(n: int) -> tuple[np.ndarray, ...]:
