@@ -33,6 +33,7 @@ class SceneView:
         self.cell_nodes: list[Any] = []
         self.path_nodes: dict[str, list[Any]] = {}
         self.frame_nodes: list[Any] = []
+        self.frames_key: Any = None
         self.key_nodes: list[Any] = []
         self.keys_key: Any = None
         self.edges_key: str | None = None
@@ -69,10 +70,9 @@ class SceneView:
             node.remove()
         self.cell_nodes = []
         self.part_nodes = {}
-        cell = self.state.project.cell()
+        meshes = self.state.project.cell().world_meshes()
         for i, part_doc in enumerate(doc.cell):
-            part = cell.parts[part_doc.name]
-            mesh = part.world_mesh
+            mesh = meshes[part_doc.name]
             rgb = part_doc.color or PART_COLORS[i % len(PART_COLORS)]
             color = (int(rgb[0]), int(rgb[1]), int(rgb[2]))
             handle = self.server.scene.add_mesh_simple(
@@ -112,6 +112,12 @@ class SceneView:
     # -- frames ------------------------------------------------------------------------------
 
     def draw_frames(self) -> None:
+        """The work frames and the numbered picks in progress (drawn again only when they change)."""
+        shown = sorted((owner, [p.point.tolist() for p in ps]) for owner, ps in self.state.picks.items())
+        key = (str([f.model_dump_json() for f in self.state.doc.frames]), str(shown))
+        if key == self.frames_key:
+            return
+        self.frames_key = key
         for node in self.frame_nodes:
             node.remove()
         self.frame_nodes = []
@@ -332,7 +338,7 @@ class SceneView:
             return None
         kind, name = item
         if kind == "part" and name in self.state.project.cell().parts:
-            b = self.state.project.cell().parts[name].world_mesh.bounds
+            b = self.state.project.cell().world_meshes()[name].bounds
             return np.asarray(b[0]), np.asarray(b[1])
         if kind == "frame" and name in {f.name for f in self.state.doc.frames}:
             o = self.state.project.frame_pose(name)[:3, 3]

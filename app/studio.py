@@ -215,9 +215,9 @@ class Studio:
         if name is not None and self.robot.auto_check.value and self.state.derived(name) is not None:
             self.state.reach(name)
         self.view.redraw()
-        for panel in self.panels:
-            panel.sync()
+        for panel in self.panels:  # refresh first: what a bound field reads may change there (the Station item)
             panel.refresh()
+            panel.sync()
 
 
 def run_studio(

@@ -225,7 +225,6 @@ class StationPanel(Panel):
                 h.visible = kind == self._kind()
         if self._kind() == "part":
             self.visible.value = self._name() not in state.hidden
-        self.sync()
         self.studio.view.highlight(self.item)
         self._tree_text()
         self._segments_text(selected)

@@ -56,22 +56,16 @@ class ViewPanel(Panel):
 
     def bounds(self, cell: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """The box to fit: the selected path (or part in the Station tab), else the cell."""
-        state, item = self.state, self.studio.station.item
-        if not cell and item is not None:
+        state = self.state
+        chosen = [self.studio.station.item] + ([("path", state.selected_path)] if state.selected_path else [])
+        for item in chosen if not cell else []:
             box = self.studio.view.item_bounds(item)
             if box is not None:
                 return box
-        if not cell and state.selected_path is not None:
-            d = state.derived(state.selected_path)
-            if d is not None:
-                p = d.targets.positions
-                return p.min(axis=0), p.max(axis=0)
-        meshes = state.project.cell().world_meshes()
-        if not meshes:
+        whole = state.project.cell().bounds
+        if whole is None:
             return np.array([-0.5, -0.5, 0.0]), np.array([0.5, 0.5, 0.5])
-        lo = np.min([m.bounds[0] for m in meshes.values()], axis=0)
-        hi = np.max([m.bounds[1] for m in meshes.values()], axis=0)
-        return lo, hi
+        return whole[0], whole[1]
 
     def fit(self, client: Any, cell: bool = False) -> None:
         lo, hi = self.bounds(cell)

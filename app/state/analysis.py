@@ -8,29 +8,22 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from app.state.document import StudioError
+from app.state.document import DocumentState, StudioError
 from cadpath.checks import FloatArray
 from cadpath.options import CONTROLLERS
-from cadpath.project import Project, ProjectDoc
-from cadpath.project.schema import PathDoc
 
 
-class Analysis:
+class Analysis(DocumentState):
     """The analysis part of the studio state."""
 
-    project: Project
     config: dict[str, int]
     approach: float
 
     if TYPE_CHECKING:  # provided by the other parts of the state
 
-        def _notify(self) -> None: ...
-        def edit(self, *paths: str) -> ProjectDoc: ...
-        def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None: ...
         def derived(self, name: str) -> Any: ...
         def reach(self, name: str, *, compute: bool = True) -> Any: ...
         def robot(self) -> tuple[Any, Any]: ...
-        def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc: ...
         def set_robot(
             self, *, model: str | None = None, base: Any = None, tcp: Any = None, label: str = ""
         ) -> None: ...

@@ -26,6 +26,24 @@ from cadpath.project.schema import PathDoc, reference_problems
 MAX_HISTORY = 200
 
 
+class TextOf:
+    """Texts of document paths, kept while the same path object is in use: versions share the
+    paths an edit did not change, and a committed path is never changed in place."""
+
+    def __init__(self, text: Callable[[PathDoc], str], size: int = 2048) -> None:
+        self.text, self.size = text, size
+        self._kept: dict[int, tuple[PathDoc, str]] = {}
+
+    def __call__(self, path: PathDoc) -> str:
+        kept = self._kept.get(id(path))
+        if kept is None or kept[0] is not path:
+            if len(self._kept) >= self.size:
+                self._kept.clear()
+            kept = (path, self.text(path))
+            self._kept[id(path)] = kept
+        return kept[1]
+
+
 class StudioError(CadpathError, ValueError):
     """An action the studio refuses; the message says why and what to do."""
 
@@ -62,11 +80,18 @@ class DocumentState:
         self.lock = threading.RLock()
         self.offered_recovery = None
         self.save_folder = None
-        self._path_json: dict[int, tuple[PathDoc, str]] = {}
+        self._path_json = TextOf(lambda p: p.model_dump_json(exclude_none=True))
 
     @property
     def doc(self) -> ProjectDoc:
         return self.project.doc
+
+    def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc:
+        """The path named ``name`` of ``doc``."""
+        for p in doc.paths:
+            if p.name == name:
+                return p
+        raise StudioError(f"no path named {name!r}; create one with 'New path'")
 
     # -- changes -----------------------------------------------------------------------------
 
@@ -197,13 +222,7 @@ class DocumentState:
         """The document as compact JSON (the recovery file), each path's text kept while the path
         is shared between versions."""
         head = json.dumps(doc.model_dump(mode="json", exclude_none=True, exclude={"paths"}))
-        texts, keep = [], {}
-        for p in doc.paths:
-            cached = self._path_json.get(id(p))
-            text = cached[1] if cached is not None and cached[0] is p else p.model_dump_json(exclude_none=True)
-            keep[id(p)] = (p, text)
-            texts.append(text)
-        self._path_json = keep
+        texts = [self._path_json(p) for p in doc.paths]
         return head[:-1] + (', "paths": [' + ", ".join(texts) + "]}\n")
 
     def _autosave(self, doc: ProjectDoc) -> None:

@@ -14,11 +14,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from app.state.document import StudioError
+from app.state.document import DocumentState, StudioError
 from cadpath.errors import CadpathError
 from cadpath.path.kinds import BY_MODE, KINDS
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
-from cadpath.project import Project, ProjectDoc
 from cadpath.project.schema import FrameDoc, PathDoc, SegmentDoc
 
 MODES = ("off", "frame", *(k.mode for k in KINDS))
@@ -69,11 +68,9 @@ def off_line_deg(a: Any, b: Any, c: Any) -> float:
     return min(angle, 180.0 - angle)
 
 
-class Picking:
+class Picking(DocumentState):
     """The picking part of the studio state."""
 
-    project: Project
-    selected_path: str | None
     mode: str
     edge_pick: str
     reteach: str | None
@@ -98,12 +95,8 @@ class Picking:
 
     if TYPE_CHECKING:  # provided by the other parts of the state
 
-        def _notify(self) -> None: ...
-        def edit(self, *paths: str) -> ProjectDoc: ...
-        def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None: ...
         def new_path(self, name: str | None = None) -> str: ...
         def derived(self, name: str) -> Any: ...
-        def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc: ...
         def segment_defaults(self) -> dict[str, Any]: ...
 
     def set_edge_pick(self, what: str) -> None:

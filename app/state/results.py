@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from app.state.document import DocumentState, TextOf
 from cadpath.path.circle import circle_from_points
 from cadpath.path.deviation import segment_deviation
 from cadpath.path.kinds import kind_of
@@ -60,15 +61,13 @@ class LRU(OrderedDict[str, Any]):
             self.popitem(last=False)
 
 
-class Results:
+class Results(DocumentState):
     """The derived-results part of the studio state."""
-
-    project: Project
 
     def _init_results(self) -> None:
         self._derived = LRU()
         self._reach = LRU()
-        self._content: dict[int, tuple[PathDoc, str]] = {}
+        self._content = TextOf(lambda p: p.model_dump_json(include={"segments", "tool_rotation"}), 4 * CACHE_SIZE)
         self._robot: tuple[str, Any, Any] | None = None
         self.derive_count = 0
         """How many times a path's results were computed (not found in the cache)."""
@@ -80,26 +79,11 @@ class Results:
 
     def content_key(self, path: PathDoc, project: Project | None = None) -> str:
         """What a path's results depend on: its segments, tool rotation and the cell."""
-        cached = self._content.get(id(path))
-        if cached is None or cached[0] is not path:
-            if len(self._content) > 4 * CACHE_SIZE:
-                self._content.clear()
-            text = path.model_dump_json(include={"segments", "tool_rotation"})
-            cached = (path, text)
-            self._content[id(path)] = cached
-        return self._cell_key(project or self.project) + cached[1]
-
-    def _path_doc(self, project: Project, name: str) -> PathDoc:
-        for p in project.doc.paths:
-            if p.name == name:
-                return p
-        from app.state.document import StudioError
-
-        raise StudioError(f"no path named {name!r}; create one with 'New path'")
+        return self._cell_key(project or self.project) + self._content(path)
 
     def derived(self, name: str) -> Derived | None:
         """Targets and deviation of a path (None for a path without segments)."""
-        return self._derive_in(self.project, self._path_doc(self.project, name))
+        return self._derive_in(self.project, self._path(self.project.doc, name))
 
     def _derive_in(self, project: Project, path: PathDoc) -> Any:
         if not path.segments:
@@ -131,7 +115,7 @@ class Results:
         if d is None:
             return None
         key = (
-            self.content_key(self._path_doc(self.project, name))
+            self.content_key(self._path(self.project.doc, name))
             + self.project.doc.robot.model_dump_json()
             + str(sorted(self.config.items()))
         )

@@ -11,12 +11,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.state.document import StudioError
+from app.state.document import DocumentState, StudioError
 from app.state.picking import _free_name
 from cadpath.cell import MESH_FORMATS, CellError, load_mesh
 from cadpath.errors import CadpathError
 from cadpath.options import MODELS, ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES, UNITS
-from cadpath.project import Project, ProjectDoc
+from cadpath.project import ProjectDoc
 from cadpath.project.schema import CellPartDoc, PathDoc
 
 #: Largest mesh upload [bytes].
@@ -49,19 +49,12 @@ def size_warning(extent: float, units: str) -> str:
     return ""
 
 
-class Station:
+class Station(DocumentState):
     """The station-editing part of the studio state."""
-
-    project: Project
-    selected_path: str | None
 
     if TYPE_CHECKING:  # provided by the other parts of the state
 
-        def _notify(self) -> None: ...
-        def edit(self, *paths: str) -> ProjectDoc: ...
-        def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None: ...
         def derived(self, name: str) -> Any: ...
-        def _clear_picks(self) -> None: ...
 
     def _init_station(self) -> None:
         self.step = 0.005
@@ -76,20 +69,10 @@ class Station:
         self.hidden: set[str] = set()
         """Parts not drawn (a view setting, not part of the document)."""
 
-    @property
-    def doc(self) -> ProjectDoc:
-        return self.project.doc
-
     # -- paths -------------------------------------------------------------------------------
 
     def path_names(self) -> list[str]:
         return [p.name for p in self.doc.paths]
-
-    def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc:
-        for p in doc.paths:
-            if p.name == name:
-                return p
-        raise StudioError(f"no path named {name!r}; create one with 'New path'")
 
     def _check_name(self, what: str, name: str, taken: list[str]) -> str:
         name = name.strip()
@@ -287,7 +270,7 @@ class Station:
         return size_warning(self._extent(name), units)
 
     def _extent(self, name: str) -> float:
-        mesh = self.project.cell().parts[name].world_mesh
+        mesh = self.project.cell().world_meshes()[name]
         return float(np.max(mesh.extents)) if len(mesh.vertices) else 0.0
 
     def set_part_visible(self, name: str, visible: bool) -> None:

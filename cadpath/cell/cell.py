@@ -76,6 +76,7 @@ class Cell:
     def _rebuild(self) -> None:
         meshes = [p.world_mesh for p in self.parts.values()]
         self._names = list(self.parts)
+        self._world_meshes = dict(zip(self._names, meshes, strict=True))
         counts = np.array([len(m.faces) for m in meshes], dtype=np.int64)
         self._offsets = np.concatenate([[0], np.cumsum(counts)])
         self._world: trimesh.Trimesh | None = trimesh.util.concatenate(meshes) if meshes else None  # type: ignore[assignment]
@@ -83,8 +84,14 @@ class Cell:
         self._corners: FloatArray | None = None
 
     def world_meshes(self) -> dict[str, trimesh.Trimesh]:
-        """Each part's mesh in the world frame, ``{name: mesh}`` (for collision checking)."""
-        return {name: p.world_mesh for name, p in self.parts.items()}
+        """Each part's mesh in the world frame, ``{name: mesh}``: placed once when the cell is
+        built and shared (read them, do not change them)."""
+        return dict(self._world_meshes)
+
+    @property
+    def bounds(self) -> FloatArray | None:
+        """The world box of all parts, ``[[x, y, z] min, max]`` [m], or None for an empty cell."""
+        return None if self._world is None else np.asarray(self._world.bounds, dtype=np.float64)
 
     def _part_of(self, faces: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         idx = np.searchsorted(self._offsets, faces, side="right") - 1
@@ -148,13 +155,7 @@ class Cell:
             raise CellError("the cell has no parts to query")
         with self._lock:
             closest, _, tris = trimesh.proximity.closest_point(self._world, pts)
-            if self._corners is None:
-                self._corners = _corner_normals(self._world)
-        bary = trimesh.triangles.points_to_barycentric(self._world.triangles[tris], closest)
-        normals = np.einsum("nk,nkj->nj", bary, self._corners[tris])
-        length = np.linalg.norm(normals, axis=1, keepdims=True)
-        face_n = self._world.face_normals[tris]
-        normals = np.where(length > 1e-9, normals / np.where(length > 1e-9, length, 1.0), face_n)
+        normals = self._smooth_normals(tris, closest)
         part_idx, _ = self._part_of(np.asarray(tris, dtype=np.int64))
         return closest, normals, [self._names[i] for i in part_idx]
 
@@ -192,8 +193,6 @@ class Cell:
         with self._lock:
             if self._intersector is None:
                 self._intersector = self._world.ray
-            if self._corners is None:
-                self._corners = _corner_normals(self._world)
             if nearest:
                 locs, rays, tris = self._intersector.intersects_location(origins, ax, multiple_hits=True)
             else:
@@ -221,13 +220,21 @@ class Cell:
         keep = first[(off[first] <= reach) & safe[first]]
         r = rays[keep]
         p = origins[r] + t_hit[keep, None] * ax[r]
-        tri = tris[keep]
-        bary = trimesh.triangles.points_to_barycentric(self._world.triangles[tri], p)
-        nrm = np.einsum("nk,nkj->nj", bary, self._corners[tri])
-        length = np.linalg.norm(nrm, axis=1, keepdims=True)
-        nrm = np.where(length > 1e-9, nrm / np.where(length > 1e-9, length, 1.0), self._world.face_normals[tri])
-        hits[r], normals[r], found[r] = p, nrm, True
+        hits[r], normals[r], found[r] = p, self._smooth_normals(tris[keep], p), True
         return hits, normals, found
+
+    def _smooth_normals(self, tris: NDArray[np.int64], points: FloatArray) -> FloatArray:
+        """The smooth outward normals at ``points`` on triangles ``tris`` of the world mesh: the
+        triangles' corner normals interpolated (the face normal where they cancel)."""
+        assert self._world is not None
+        with self._lock:
+            if self._corners is None:
+                self._corners = _corner_normals(self._world)
+        bary = trimesh.triangles.points_to_barycentric(self._world.triangles[tris], points)
+        normals = np.einsum("nk,nkj->nj", bary, self._corners[tris])
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        face_n = self._world.face_normals[tris]
+        return np.where(length > 1e-9, normals / np.where(length > 1e-9, length, 1.0), face_n)
 
     def surface_along(self, points: Any, axes: Any, reach: float = 0.01) -> tuple[FloatArray, FloatArray]:
         """Surface points and normals for targets on or near the surface: along each target's

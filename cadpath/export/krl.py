@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cadpath.export.job import ExportJob
-from cadpath.export.motion import Move, blend_radii
+from cadpath.export.motion import Move, blend_radii, named_points
 from cadpath.export.names import Namer
 from cadpath.export.rapid import point_prefix
 from cadpath.export.rotations import euler_zyx_deg
@@ -103,13 +103,8 @@ def _dat(job: ExportJob, moves: list[Move], prog: str, pp: str) -> str:
     if job.home is not None:
         axes = ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(job.home)))
         lines.append(f"  DECL E6AXIS {pp}HOME={{{axes},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}")
-    named: list[tuple[str, np.ndarray]] = []
-    for m in moves:
-        if m.via is not None:
-            named.append((f"{m.tag}V", m.via))
-        named.append((m.tag, m.pose))
-    texts = _frames(np.array([pose for _, pose in named])) if named else []
-    for (tag, _), text in zip(named, texts, strict=True):
+    tags, poses = named_points(moves, "V")
+    for tag, text in zip(tags, _frames(poses), strict=True):
         lines.append(f"  DECL E6POS {pp}{tag}={text[:-1]}{_E6}")
     lines.append("ENDDAT")
     return "\n".join(lines) + "\n"

@@ -64,6 +64,20 @@ class Move:
     """TCP speed of this move [m/s]; None: the program's speed."""
 
 
+def named_points(moves: list[Move], via_suffix: str) -> tuple[list[str], FloatArray]:
+    """The moves' points in program order, each via point before its move's end: their tags
+    (a via point's with ``via_suffix``) and poses (P, 4, 4), for declaring them in one batch."""
+    tags: list[str] = []
+    poses: list[FloatArray] = []
+    for m in moves:
+        if m.via is not None:
+            tags.append(f"{m.tag}{via_suffix}")
+            poses.append(m.via)
+        tags.append(m.tag)
+        poses.append(m.pose)
+    return tags, np.array(poses).reshape(-1, 4, 4)
+
+
 def _along_tool(pose: FloatArray, distance: float) -> FloatArray:
     out = pose.copy()
     out[:3, 3] = pose[:3, 3] - distance * pose[:3, 2]

@@ -7,7 +7,7 @@ import re
 import numpy as np
 
 from cadpath.export.job import ExportJob
-from cadpath.export.motion import Move, blend_radii
+from cadpath.export.motion import Move, blend_radii, named_points
 from cadpath.export.names import Namer
 from cadpath.export.rotations import quaternions
 
@@ -92,16 +92,11 @@ def rapid(job: ExportJob) -> str:
     if job.home is not None:
         lines.append(f"  CONST jointtarget {home} := [{_vec(np.degrees(job.home))},{EXTAX}];")
 
-    named: list[tuple[str, np.ndarray]] = []
-    for m in moves:
-        if m.via is not None:
-            named.append((f"{pp}{m.tag}v", m.via))
-        named.append((f"{pp}{m.tag}", m.pose))
-    stack = np.array([pose for _, pose in named])
+    tags, stack = named_points(moves, "v")
     # converted in one batch, formatted from Python floats (the same bytes as one at a time)
     xyz, quat = (stack[:, :3, 3] * _MM).tolist(), quaternions(stack[:, :3, :3]).tolist()
-    for (name, _), p, q in zip(named, xyz, quat, strict=True):
-        lines.append(f"  CONST robtarget {name} := [{_vec(p)},{_vec(q, 9)},[0,0,0,0],{EXTAX}];")
+    for tag, p, q in zip(tags, xyz, quat, strict=True):
+        lines.append(f"  CONST robtarget {pp}{tag} := [{_vec(p)},{_vec(q, 9)},[0,0,0,0],{EXTAX}];")
     lines.append(f"  PROC {routine}()")
     lines.append("    ConfJ \\Off;")
     lines.append("    ConfL \\Off;")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from cadpath.export.job import ExportJob
-from cadpath.export.motion import Move, blend_radii
+from cadpath.export.motion import blend_radii
 from cadpath.export.names import Namer
 from cadpath.export.rotations import rotvecs
 
@@ -16,11 +16,6 @@ _R_QUANTUM = 1e-6  # blend radii [m], printed with 6 decimals
 
 def _pose(values: np.ndarray) -> str:
     return "p[" + ", ".join(f"{v:.{_DIGITS}f}" for v in np.asarray(values).tolist()) + "]"  # Python floats: faster
-
-
-def _ends(moves: list[Move]) -> np.ndarray:
-    """The moves' end positions (M, 3) [m]."""
-    return np.array([m.pose[:3, 3] for m in moves])
 
 
 def _joints(q: np.ndarray) -> str:
@@ -46,8 +41,9 @@ def urscript(job: ExportJob) -> str:
     prog = names.name(job.name, "path")
     frame = names.name(job.frame_name, "wobj")
     moves = job.moves()
-    rv = rotvecs(np.stack([m.pose[:3, :3] for m in moves]))
-    ends = _printed(np.stack([m.pose[:3, 3] for m in moves]))
+    end_poses = np.stack([m.pose for m in moves])
+    rv = rotvecs(end_poses[:, :3, :3])
+    ends = _printed(end_poses[:, :3, 3])
     radii = blend_radii(ends, [m.exact for m in moves], job.blend, _R_QUANTUM)
     a, v = job.acceleration, job.speed
     qa, qv = 2.0 * job.joint_speed, job.joint_speed
@@ -67,7 +63,7 @@ def urscript(job: ExportJob) -> str:
     lines.append(f"  {frame} = {_pose(np.concatenate([job.frame[:3, 3], fr_rv]))}")
     if job.home is not None:
         lines.append(f"  movej({_joints(job.home)}, a={qa:.6f}, v={qv:.6f})  # home")
-    targets = [_pose(row) for row in np.column_stack([_ends(moves), rv]).tolist()]
+    targets = [_pose(row) for row in np.column_stack([end_poses[:, :3, 3], rv]).tolist()]
     circular = [i for i, m in enumerate(moves) if m.kind == "circular"]
     vias: dict[int, str] = {}
     if circular:
