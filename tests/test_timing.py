@@ -139,3 +139,101 @@ def test_timed_speeds_in_programs_are_ones_the_joints_can_hold(fmt):
     assert len(path_moves) == len(s) - 1  # the moves into targets 1 .. N - 1
     per_target = np.array([m.speed for m in path_moves])
     assert np.all(slope * per_target[:, None] <= vmax * 1.1)
+
+
+# -- the demo seam against references cadpath did not write ------------------------------------------------
+
+_DEMO: dict[str, object] = {}
+
+
+def _demo_seam():  # type: ignore[no-untyped-def]
+    if not _DEMO:
+        from pathlib import Path as FilePath
+
+        from cadpath.project import Project
+
+        project = Project.open(FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json")
+        robot = project.robot()
+        targets = project.targets("seam")
+        _DEMO.update(robot=robot, targets=targets, report=check_reachability(robot, targets, collisions=False))
+    return _DEMO["robot"], _DEMO["targets"], _DEMO["report"]
+
+
+def _rebuilt_ratios(timing):  # type: ignore[no-untyped-def]
+    """The motion the timing describes, rebuilt with scipy's own not-a-knot spline q(s) through the
+    targets and constant path acceleration on each grid interval (ds/dt squared linear in s), at 41
+    points per interval: the largest |qd| / limit and |qdd| / limit anywhere."""
+    from scipy.interpolate import CubicSpline
+
+    keep = np.concatenate([[True], np.diff(timing.s) > 1e-12])
+    spline = CubicSpline(timing.s[keep], timing.q[keep], bc_type="not-a-knot")
+    g, sd = timing.grid_s, timing.grid_sd
+    ds = np.diff(g)
+    sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2 * ds)
+    u = np.linspace(0.0, 1.0, 41)
+    ss = (g[:-1, None] + u * ds[:, None]).ravel()
+    sd2 = np.maximum((sd[:-1, None] ** 2 + 2 * sdd[:, None] * u * ds[:, None]).ravel(), 0.0)
+    acc_s = np.repeat(sdd, len(u))
+    v = np.abs(spline(ss, 1)) * np.sqrt(sd2)[:, None] / timing.joint_velocity_limits
+    a = np.abs(spline(ss, 2) * sd2[:, None] + spline(ss, 1) * acc_s[:, None]) / timing.joint_acceleration_limits
+    # the grid's times are the integral of dt = ds / (ds/dt) under that profile
+    t = np.concatenate([[0.0], np.cumsum(2 * ds / np.maximum(sd[:-1] + sd[1:], 1e-300))])
+    np.testing.assert_allclose(t, timing.grid_t, rtol=1e-9, atol=1e-12)
+    return float(v.max()), float(a.max())
+
+
+@pytest.mark.parametrize("speed", [0.2, 0.5])
+def test_the_timed_motion_keeps_the_joint_limits_between_targets(speed):
+    robot, targets, report = _demo_seam()
+    timing = plan_timing(robot, targets, speed=speed, accel=1.0, report=report)
+    v, a = _rebuilt_ratios(timing)
+    assert v <= 1.0 + 2e-4 and a <= 1.0 + 2e-4
+    assert a > 0.95  # a joint's acceleration binds there (the check is not vacuous)
+    # the second divided differences of the reported (t, q) are bounded by the motion's accelerations
+    t, q = timing.t, timing.q
+    d2 = (
+        2
+        * ((q[2:] - q[1:-1]) / (t[2:] - t[1:-1])[:, None] - (q[1:-1] - q[:-2]) / (t[1:-1] - t[:-2])[:, None])
+        / (t[2:] - t[:-2])[:, None]
+    )
+    assert np.max(np.abs(d2) / timing.joint_acceleration_limits) <= 1.0 + 2e-4
+
+
+def _toppra_fine(robot, targets, q, speed, accel, step=1e-4):  # type: ignore[no-untyped-def]
+    """toppra called directly on a uniform grid of ``step``: the reference optimum."""
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    from cadpath.timing import default_limits
+
+    vm, am = default_limits(robot)
+    s = targets.s
+    path = toppra.SplineInterpolator(s, np.column_stack([q, s]))
+    grid = np.linspace(0.0, s[-1], int(np.ceil(s[-1] / step)) + 1)
+    v, a = np.append(vm, speed), np.append(am, accel)
+    instance = algo.TOPPRA(
+        [
+            constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+            constraint.JointAccelerationConstraint(
+                np.column_stack([-a, a]), discretization_scheme=constraint.DiscretizationType.Interpolation
+            ),
+        ],
+        path,
+        gridpoints=grid,
+        solver_wrapper="seidel",
+    )
+    _, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    sd = np.maximum(sd, 0.0)
+    return float(np.sum(2 * np.diff(grid) / (sd[:-1] + sd[1:])))
+
+
+@pytest.mark.parametrize(("speed", "accel"), [(0.01, 1.0), (0.05, 0.5), (0.2, 1.0), (0.5, 1.0)])
+def test_the_timing_is_the_optimum_of_a_fine_grid(speed, accel):
+    robot, targets, report = _demo_seam()
+    timing = plan_timing(robot, targets, speed=speed, accel=accel, report=report)
+    reference = _toppra_fine(robot, targets, report.q, speed, accel)
+    # the fine grid's optimum passes the limits a little between its points; ours keeps them
+    assert reference * 0.999 <= timing.duration <= reference * 1.005
+    if speed <= 0.05:  # no joint limit binds: the closed-form trapezoid
+        assert timing.duration == pytest.approx(trapezoid_estimate(float(targets.s[-1]), speed, accel), rel=5e-3)

@@ -4,8 +4,16 @@ The joint path is the reachability check's (``report.q``), interpolated by a cub
 TCP's arc length s through every target. Besides the six joints, the spline carries s itself as a
 seventh coordinate, so that toppra's joint velocity and acceleration constraints on it are exactly
 the process limits: TCP speed ds/dt <= ``speed`` and TCP acceleration along the path
-|d2s/dt2| <= ``accel``. The grid is the targets' arc lengths (halved where a stretch is longer
-than ``max_grid_step``), so the times at the targets come straight from the solution.
+|d2s/dt2| <= ``accel``.
+
+The grid of the parameterisation is independent of the target spacing: every target, points at
+most :data:`GRID_STEP` apart, and halving steps towards both ends, so that start and stop ramps
+shorter than a step are resolved. toppra keeps the limits at the grid points only; the motion it
+describes (the path velocity squared linear in s on each grid interval, the spline between) is
+therefore rebuilt at :data:`CHECK_SAMPLES` points inside every interval, and intervals where a
+joint passes a limit are bisected and the problem solved again, until the rebuilt motion keeps
+every limit everywhere it is sampled (or, past :data:`MAX_GRID_POINTS`, the offending limits are
+scaled down by their excess). The per-target results are that motion's values at the targets.
 
 Blends: the path is timed as the continuous motion through every target that blending gives (the
 robot does not stop at targets); the small corner cuts of blend radii are not modelled, which
@@ -16,17 +24,31 @@ between them are timed by :mod:`cadpath.timing.cycle`.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.timing.limits import default_limits
 
-#: Longest grid step of the time parameterisation [m].
-MAX_GRID_STEP = 0.005
+#: Longest grid step of the time parameterisation [m] (finer at both ends, see :func:`time_grid`).
+GRID_STEP = 0.0005
+#: Kept for callers of the earlier name.
+MAX_GRID_STEP = GRID_STEP
+#: Smallest grid step at the path's ends [m].
+END_STEP = 1e-6
+#: Most grid points; a longer path gets a coarser grid (the limits still hold, see the module).
+MAX_GRID_POINTS = 400_000
+#: Points inside each grid interval where the rebuilt motion is checked against the limits.
+CHECK_SAMPLES = 8
+#: Rounds of bisecting the intervals that pass a limit.
+MAX_ROUNDS = 8
+#: Relative excess over a limit tolerated by the dense check (rounding).
+DENSE_TOLERANCE = 1e-4
+_CHECK_BLOCK = 20_000
 
 
 class TimingError(CadpathError, ValueError):
@@ -56,6 +78,13 @@ class Timing:
     joint_acceleration_limits: FloatArray
     s: FloatArray
     """Arc length of each target [m]."""
+    grid_s: FloatArray = field(default_factory=lambda: np.zeros(0))
+    """The parameterisation's grid along the path [m], shape (K,), every target among it."""
+    grid_t: FloatArray = field(default_factory=lambda: np.zeros(0))
+    """Time at each grid point [s], shape (K,)."""
+    grid_sd: FloatArray = field(default_factory=lambda: np.zeros(0))
+    """TCP speed ds/dt at each grid point [m/s], shape (K,); between grid points ds/dt squared is
+    linear in s (constant acceleration along the path)."""
 
     @property
     def duration(self) -> float:
@@ -112,7 +141,7 @@ def plan_timing(
     joint_velocity_limits: Any = None,
     joint_acceleration_limits: Any = None,
     force: bool = False,
-    max_grid_step: float = MAX_GRID_STEP,
+    max_grid_step: float = GRID_STEP,
     q: FloatArray | None = None,
 ) -> Timing:
     """The fastest motion along the targets under the joint and process limits (see the module).
@@ -168,39 +197,53 @@ def plan_timing(
     n = len(s_all)
     if n < 2 or s_all[-1] <= 0:
         zeros = np.zeros((n, 6))
-        return Timing(np.zeros(n), q_all, zeros, zeros, np.zeros(n), ("",) * n, speed, accel, vmax, amax, s_all)
+        empty = np.zeros(max(n, 1)) if n else np.zeros(0)
+        return Timing(
+            np.zeros(n), q_all, zeros, zeros, np.zeros(n), ("",) * n, speed, accel, vmax, amax, s_all,
+            empty, empty, empty,
+        )  # fmt: skip
     keep = np.concatenate([[True], np.diff(s_all) > 1e-12])  # repeated targets are passed at once
     s, q = s_all[keep], q_all[keep]
-    way = np.column_stack([q, s])
-    path = toppra.SplineInterpolator(s, way)
-    vlim = np.column_stack([-np.append(vmax, speed), np.append(vmax, speed)])
-    alim = np.column_stack([-np.append(amax, accel), np.append(amax, accel)])
-    pieces = np.maximum(1, np.ceil(np.diff(s) / max_grid_step).astype(np.int64))
-    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
-    frac = (np.arange(int(pieces.sum())) - first) / np.repeat(pieces, pieces)
-    grid = np.append(np.repeat(s[:-1], pieces) + frac * np.repeat(np.diff(s), pieces), s[-1])
-    grid[np.cumsum(pieces) - pieces] = s[:-1]  # the targets exactly
+    if len(s) < 2:
+        zeros = np.zeros((n, 6))
+        return Timing(
+            np.zeros(n), q_all, zeros, zeros, np.zeros(n), ("",) * n, speed, accel, vmax, amax, s_all,
+            s[:1], np.zeros(1), np.zeros(1),
+        )  # fmt: skip
+    path = toppra.SplineInterpolator(s, np.column_stack([q, s]))
+    grid = time_grid(s, max_grid_step)
     logging.getLogger("toppra").setLevel(logging.ERROR)
-    instance = algo.TOPPRA(
-        [
-            constraint.JointVelocityConstraint(vlim),
-            constraint.JointAccelerationConstraint(
-                alim, discretization_scheme=constraint.DiscretizationType.Interpolation
-            ),
-        ],
-        path,
-        gridpoints=grid,
-        solver_wrapper="seidel",
-    )
-    sdd, sd, _ = instance.compute_parameterization(0.0, 0.0)
-    if sd is None or np.any(~np.isfinite(sd)):
-        raise TimingError("no motion along this path satisfies the limits (toppra found none); check the limits")
-    sd = np.maximum(np.asarray(sd, dtype=np.float64), 0.0)
-    sdd = np.asarray(sdd, dtype=np.float64)
+    scale_v, scale_a = np.ones(7), np.ones(7)
+    for _ in range(MAX_ROUNDS):
+        sd = _solve(
+            toppra, algo, constraint, path, grid, np.append(vmax, speed) * scale_v, np.append(amax, accel) * scale_a
+        )
+        worst_v, worst_a, bad = _dense_check(path, grid, sd, np.append(vmax, speed), np.append(amax, accel))
+        if not bad.any():
+            break
+        if len(grid) + int(bad.sum()) <= MAX_GRID_POINTS:
+            # bisect the intervals where the motion passes a limit between grid points
+            grid = np.sort(np.concatenate([grid, 0.5 * (grid[:-1][bad] + grid[1:][bad])]))
+        else:
+            scale_v = scale_v / np.maximum(worst_v, 1.0) * np.where(worst_v > 1.0, 1.0 - 1e-4, 1.0)
+            scale_a = scale_a / np.maximum(worst_a, 1.0) * np.where(worst_a > 1.0, 1.0 - 1e-4, 1.0)
+    else:
+        sd = _solve(
+            toppra, algo, constraint, path, grid, np.append(vmax, speed) * scale_v, np.append(amax, accel) * scale_a
+        )
+        worst_v, worst_a, bad = _dense_check(path, grid, sd, np.append(vmax, speed), np.append(amax, accel))
+        if bad.any():  # last resort: every limit scaled by its worst excess, which the check then meets
+            factor = float(max(worst_v.max(), np.sqrt(worst_a.max())))
+            sd = _solve(
+                toppra, algo, constraint, path, grid,
+                np.append(vmax, speed) * scale_v / factor, np.append(amax, accel) * scale_a / factor**2,
+            )  # fmt: skip
     ds = np.diff(grid)
+    sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)  # constant along each grid interval
     dt = np.where(sd[:-1] + sd[1:] > 0, 2.0 * ds / np.maximum(sd[:-1] + sd[1:], 1e-300), 0.0)
     t_grid = np.concatenate([[0.0], np.cumsum(dt)])
     at = np.searchsorted(grid, s)  # the targets are grid points
+    at = np.minimum(at, len(grid) - 1)
     t = t_grid[at]
     sd_t = sd[at]
     sdd_t = np.append(sdd, sdd[-1])[at]  # the last target: the stretch that ends there
@@ -232,7 +275,79 @@ def plan_timing(
         vmax,
         amax,
         s_all,
+        grid,
+        t_grid,
+        sd,
     )
+
+
+def time_grid(s: FloatArray, step: float) -> FloatArray:
+    """The grid of the time parameterisation along arc lengths ``s`` (K,) [m]: every target, at most
+    ``step`` apart, and finer towards both ends (halving down to 1 micrometre), where the motion
+    starts and stops within far less than a step at slow speeds."""
+    length = float(s[-1] - s[0])
+    step = max(step, length / MAX_GRID_POINTS * 4)
+    pieces = np.maximum(1, np.ceil(np.diff(s) / step).astype(np.int64))
+    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    frac = (np.arange(int(pieces.sum())) - first) / np.repeat(pieces, pieces)
+    grid = np.append(np.repeat(s[:-1], pieces) + frac * np.repeat(np.diff(s), pieces), s[-1])
+    ends = step * 2.0 ** -np.arange(1, 40)
+    ends = ends[ends >= END_STEP]
+    ends = ends[ends < 0.5 * length]
+    grid = np.concatenate([grid, s[0] + ends, s[-1] - ends])
+    grid = np.unique(grid)
+    # the targets exactly (a grid point within rounding of one is the target)
+    at = np.minimum(np.searchsorted(grid, s), len(grid) - 1)
+    grid[at] = s
+    return np.unique(grid)
+
+
+def _solve(
+    toppra: Any, algo: Any, constraint: Any, path: Any, grid: FloatArray, vel: FloatArray, acc: FloatArray
+) -> FloatArray:
+    """toppra's path velocities at the grid points under symmetric limits ``vel``, ``acc`` (7,)."""
+    instance = algo.TOPPRA(
+        [
+            constraint.JointVelocityConstraint(np.column_stack([-vel, vel])),
+            constraint.JointAccelerationConstraint(
+                np.column_stack([-acc, acc]), discretization_scheme=constraint.DiscretizationType.Interpolation
+            ),
+        ],
+        path,
+        gridpoints=grid,
+        solver_wrapper="seidel",
+    )
+    _, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    if sd is None or np.any(~np.isfinite(sd)):
+        raise TimingError("no motion along this path satisfies the limits (toppra found none); check the limits")
+    return np.maximum(np.asarray(sd, dtype=np.float64), 0.0)
+
+
+def _dense_check(
+    path: Any, grid: FloatArray, sd: FloatArray, vel: FloatArray, acc: FloatArray
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """The motion the timing describes, rebuilt at :data:`CHECK_SAMPLES` points inside every grid
+    interval (the path velocity squared is linear in s there, the acceleration constant): the worst
+    ratio of each coordinate's velocity and acceleration to its limit, (7,) each, and which grid
+    intervals pass a limit anywhere, (K - 1,)."""
+    ds = np.diff(grid)
+    sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
+    worst_v, worst_a = np.zeros(7), np.zeros(7)
+    bad = np.zeros(len(ds), dtype=bool)
+    u = (np.arange(CHECK_SAMPLES) + 0.5) / CHECK_SAMPLES
+    for a in range(0, len(ds), _CHECK_BLOCK):
+        b = min(len(ds), a + _CHECK_BLOCK)
+        ss = (grid[a:b, None] + u[None, :] * ds[a:b, None]).ravel()
+        sd2 = np.maximum(sd[a:b, None] ** 2 + 2.0 * sdd[a:b, None] * (u[None, :] * ds[a:b, None]), 0.0).ravel()
+        acc_s = np.repeat(sdd[a:b], CHECK_SAMPLES)
+        d1, d2 = path(ss, 1), path(ss, 2)
+        v = np.abs(d1) * np.sqrt(sd2)[:, None] / vel
+        ac = np.abs(d2 * sd2[:, None] + d1 * acc_s[:, None]) / acc
+        worst_v = np.maximum(worst_v, v.max(axis=0))
+        worst_a = np.maximum(worst_a, ac.max(axis=0))
+        over = (v > 1.0 + DENSE_TOLERANCE).any(axis=1) | (ac > 1.0 + DENSE_TOLERANCE).any(axis=1)
+        bad[a:b] = over.reshape(b - a, CHECK_SAMPLES).any(axis=1)
+    return worst_v, worst_a, bad
 
 
 def trapezoid_estimate(length: float, speed: float, accel: float) -> float:
