@@ -84,8 +84,9 @@ def _cmd_time(args: argparse.Namespace) -> int:
 
     from cadpath.export.calibration import parse_joints
     from cadpath.reach import CollisionChecker, check_reachability
-    from cadpath.timing import cycle_time, trapezoid_estimate
+    from cadpath.timing import JointMoves, cycle_time, trapezoid_estimate
 
+    joint_moves = JointMoves(args.format, args.joint_speed)
     project = _open(args.project)
     robot = project.robot()
     name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
@@ -106,6 +107,7 @@ def _cmd_time(args: argparse.Namespace) -> int:
         report=report,
         home=home,
         force=args.force,
+        joint_moves=joint_moves,
     )
     length = float(targets.s[-1])
     print(
@@ -331,6 +333,19 @@ def build_parser(return_subparsers: bool = False) -> Any:
     tim.add_argument("--accel-mm-s2", type=float, default=500.0, help="TCP acceleration [mm/s^2] (default 500)")
     tim.add_argument("--approach-mm", type=float, default=20.0, help="approach and retract distance [mm] (default 20)")
     tim.add_argument("--home-deg", help="home joint position 'j1,...,j6' [deg]: the joint moves are timed too")
+    tim.add_argument(
+        "--format",
+        default="urscript",
+        choices=["optimal", "urscript", "rapid", "krl"],
+        help="time the joint moves as this program writes them (default urscript, as exported); "
+        "optimal: the arm's fastest",
+    )
+    tim.add_argument(
+        "--joint-speed",
+        type=float,
+        default=0.5,
+        help="the program's joint speed [rad/s] as exported (default 0.5; KRL and RAPID: its share of pi)",
+    )
     tim.add_argument("--force", action="store_true", help="time a path with failing targets anyway")
     tim.set_defaults(func=_cmd_time)
 

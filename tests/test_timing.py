@@ -237,3 +237,50 @@ def test_the_timing_is_the_optimum_of_a_fine_grid(speed, accel):
     assert reference * 0.999 <= timing.duration <= reference * 1.005
     if speed <= 0.05:  # no joint limit binds: the closed-form trapezoid
         assert timing.duration == pytest.approx(trapezoid_estimate(float(targets.s[-1]), speed, accel), rel=5e-3)
+
+
+@pytest.mark.parametrize("fmt", ["urscript", "krl"])
+def test_the_cycle_time_times_the_joint_moves_the_program_writes(fmt):
+    """The exported program's joint moves timed from their own text (closed-form trapezoids: a UR
+    movej's leading joint at its a and v; a KUKA PTP's axes at the BAS(#VEL_PTP) share of the data
+    sheet's 180 deg/s), against the cycle time of the same program."""
+    import re
+    from pathlib import Path as FilePath
+
+    from cadpath.export import ExportOptions, export_path
+    from cadpath.project import Project
+    from cadpath.timing import JointMoves
+
+    project = Project.open(FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json")
+    home_deg = (0.0, -90.0, 90.0, -90.0, -90.0, 0.0)
+    result = export_path(project, ExportOptions(fmt=fmt, path="seam", home_deg=home_deg))
+    text = result.files[0][1]
+    home = np.radians(home_deg)
+    q_app = result.report.q[0]  # the first move's end: the approach point's checked joints
+    d = np.abs(q_app - home)
+    if fmt == "urscript":
+        moves = re.findall(r"movej\(\[([^\]]+)\], a=([0-9.]+), v=([0-9.]+)", text)
+        first = np.array([float(x) for x in moves[0][0].split(",")])
+        np.testing.assert_allclose(first, home, atol=1e-6)
+        a, v = float(moves[0][1]), float(moves[0][2])
+        lead = float(d.max())
+        expected = lead / v + v / a if lead >= v * v / a else 2 * np.sqrt(lead / a)
+    else:
+        pct = int(re.search(r"BAS\(#VEL_PTP, (\d+)\)", text).group(1))
+        v, a = np.radians(180.0) * pct / 100, np.radians(720.0)
+        expected = float(np.max(np.where(d >= v * v / a, d / v + v / a, 2 * np.sqrt(d / a))))
+    targets = project.targets("seam")
+    report = check_reachability(project.robot(), targets, cell=project.cell().world_meshes())  # as exported
+    cycle = cycle_time(
+        project.robot(),
+        targets,
+        speed=0.05,
+        accel=0.5,
+        approach=0.02,
+        report=report,
+        home=home,
+        joint_moves=JointMoves(fmt, 0.5),
+    )
+    assert dict(cycle.parts)["joint move to the approach"] == pytest.approx(expected, rel=1e-3)
+    fastest = cycle_time(project.robot(), targets, speed=0.05, accel=0.5, report=report, home=home)
+    assert dict(fastest.parts)["joint move to the approach"] < 0.5 * expected  # the arm could go faster

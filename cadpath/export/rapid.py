@@ -10,6 +10,7 @@ from cadpath.export.job import ExportJob
 from cadpath.export.motion import Move, blend_radii, named_points
 from cadpath.export.names import Namer
 from cadpath.export.rotations import quaternions
+from cadpath.timing.cycle import JointMoves
 
 EXTAX = "[9E9,9E9,9E9,9E9,9E9,9E9]"
 _MM = 1000.0
@@ -48,6 +49,7 @@ def rapid(job: ExportJob) -> str:
     wobj = names.name(job.frame_name, "wobj")
     tool = names.name("tool_cadpath", "tool")
     speed = names.name("v_cadpath", "v")
+    jspeed = names.name("v_cadpath_j", "v")
     home = names.name("home_cadpath", "home") if job.home is not None else ""
     pp = point_prefix(names)
     moves = job.moves()
@@ -72,6 +74,8 @@ def rapid(job: ExportJob) -> str:
         f'  TASK PERS wobjdata {wobj} := [FALSE,TRUE,"",[{_vec(job.frame[:3, 3] * _MM)},{_vec(fq, 9)}],[[0,0,0],[1,0,0,0]]];'
     )
     lines.append(f"  CONST speeddata {speed} := [{job.speed * _MM:.3f},500,5000,1000];")
+    v_tcp, v_ori = JointMoves("rapid", job.joint_speed, job.max_speed).rapid_speeddata
+    lines.append(f"  CONST speeddata {jspeed} := [{v_tcp:.3f},{v_ori:.3f},5000,1000];")
     speeds: dict[float, str] = {}  # the slower moves' own speeddata (timed speeds), by mm/s printed
     for m in moves:
         mm_s = round(float(m.speed) * _MM, 3) if m.speed is not None else None
@@ -102,17 +106,17 @@ def rapid(job: ExportJob) -> str:
     lines.append("    ConfL \\Off;")
     tail = f"{tool} \\WObj:={wobj};"
     if job.home is not None:
-        lines.append(f"    MoveAbsJ {home}, {speed}, fine, {tail}")
+        lines.append(f"    MoveAbsJ {home}, {jspeed}, fine, {tail}")
     for i, m in enumerate(moves):
         zone = zones.get(float(radii[i]), "fine")
         if m.kind == "joint":
-            lines.append(f"    MoveJ {pp}{m.tag}, {speed}, fine, {tail} ! {m.label}")
+            lines.append(f"    MoveJ {pp}{m.tag}, {jspeed}, fine, {tail} ! {m.label}")
         elif m.kind == "circular":
             lines.append(f"    MoveC {pp}{m.tag}v, {pp}{m.tag}, {speed_of(m)}, {zone}, {tail} ! {m.label}")
         else:
             lines.append(f"    MoveL {pp}{m.tag}, {speed_of(m)}, {zone}, {tail} ! {m.label}")
     if job.home is not None:
-        lines.append(f"    MoveAbsJ {home}, {speed}, fine, {tail}")
+        lines.append(f"    MoveAbsJ {home}, {jspeed}, fine, {tail}")
     lines.append("  ENDPROC")
     lines.append("ENDMODULE")
     return "\n".join(lines) + "\n"
