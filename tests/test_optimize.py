@@ -167,3 +167,87 @@ def test_cli_optimize_places_the_base(tmp_path, capsys):
     assert "reachable 50.0 % as authored, 100.0 % optimised" in out
     base = np.asarray(Project.open(folder / "project.optimized.json").doc.robot.base)
     assert -0.4 <= base[0, 3] <= 0.1 and -0.3 <= base[1, 3] <= 0.3
+
+
+def _brute_force_viterbi(poses, tcp, grid_deg, max_angle_step_deg, jump=0.5):
+    """The optimum of the documented cost by a plain dynamic programme over ur-analytic-ik's own
+    solutions: (optimal cost, [(angle index, q) per target])."""
+    from cadpath.optimize.rotation import RotationWeights
+
+    w = RotationWeights()
+    _d1, a2, a3, _d4, d5, _d6 = UR5
+    rad = np.radians(grid_deg)
+    layers = []
+    for pose in poses:
+        here = []
+        for k, a in enumerate(rad):
+            rz = np.eye(4)
+            rz[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+            flange = pose @ rz @ np.linalg.inv(tcp)
+            for q in ur_analytic_ik.ur5.inverse_kinematics(np.ascontiguousarray(flange)):
+                q = np.asarray(q)
+                s234 = np.sin(q[1] + q[2] + q[3])
+                shoulder = a2 * np.cos(q[1]) + a3 * np.cos(q[1] + q[2]) + d5 * s234
+                measure = min(abs(np.sin(q[4])) / 0.05, abs(np.sin(q[2])) / 0.05, abs(shoulder) / 0.02)
+                if measure >= 1.0:
+                    here.append((k, q, w.singular / measure + w.authored * abs(a)))
+        layers.append(here)
+    step = grid_deg[1] - grid_deg[0]
+    cost = [c for _, _, c in layers[0]]
+    back = []
+    for i in range(1, len(layers)):
+        new, arg = [], []
+        for k, q, c in layers[i]:
+            best, at = np.inf, -1
+            for j, (kp, qp, _) in enumerate(layers[i - 1]):
+                dk = abs(k - kp) * step
+                d = np.abs((q - qp + np.pi) % (2 * np.pi) - np.pi)
+                if dk > max_angle_step_deg + 1e-9 or d.max() > jump:
+                    continue
+                total = cost[j] + w.joint * d.sum() + w.angle * np.radians(dk)
+                if total < best:
+                    best, at = total, j
+            new.append(best + c)
+            arg.append(at)
+        cost, back = new, [*back, arg]
+    end = int(np.argmin(cost))
+    chosen = [end]
+    for arg in reversed(back):
+        chosen.append(arg[chosen[-1]])
+    chosen.reverse()
+    return float(cost[end]), [(layers[i][j][0], layers[i][j][1]) for i, j in enumerate(chosen)]
+
+
+@pytest.mark.parametrize("x", [0.3, 0.5, 0.85])
+def test_the_rotation_search_returns_the_joint_path_of_its_optimum(x):
+    """The search's cost equals a brute-force Viterbi's, and the joint path it reports (and the
+    export writes) is that optimum's: the same joint motion, not a re-derived one."""
+    tcp = angled_tool()
+    robot = load_robot("ur5", base=DH_BASE, tcp=tcp)
+    t = line(x, 0.05)
+    res = optimize_tool_rotation(robot, t, collisions=False, range_deg=180, step_deg=20)
+    assert res.feasible
+    cost, states = _brute_force_viterbi(t.poses, tcp, res.grid_deg, 40.0)
+    assert res.cost == pytest.approx(cost, rel=1e-9)
+    oracle_q = np.array([q for _, q in states])
+    oracle_motion = np.abs((np.diff(oracle_q, axis=0) + np.pi) % (2 * np.pi) - np.pi).sum()
+    motion = np.abs(np.diff(res.report.q, axis=0)).sum()
+    assert motion == pytest.approx(oracle_motion, rel=1e-6)
+    # the returned joint path and angles, scored under the documented cost, are an optimum (ties
+    # between mirrored rotations may pick another optimum than the oracle's)
+    from cadpath.optimize.rotation import RotationWeights
+
+    w = RotationWeights()
+    q, a = res.report.q, np.radians(res.angles_deg)
+    _d1, a2, a3, _d4, d5, _d6 = UR5
+    shoulder = a2 * np.cos(q[:, 1]) + a3 * np.cos(q[:, 1] + q[:, 2]) + d5 * np.sin(q[:, 1] + q[:, 2] + q[:, 3])
+    measure = np.minimum.reduce(
+        [np.abs(np.sin(q[:, 4])) / 0.05, np.abs(np.sin(q[:, 2])) / 0.05, np.abs(shoulder) / 0.02]
+    )
+    scored = (
+        np.sum(w.singular / measure + w.authored * np.abs(a))
+        + w.joint * np.abs(np.diff(q, axis=0)).sum()
+        + w.angle * np.abs(np.diff(a)).sum()
+    )
+    assert scored == pytest.approx(cost, rel=1e-9)
+    assert res.report.fraction == 1.0

@@ -50,7 +50,8 @@ class RotationResult:
     targets: Targets
     """The rotated targets (positions and tool axes unchanged)."""
     report: Any
-    """:class:`~cadpath.reach.ReachReport` of the rotated targets."""
+    """:class:`~cadpath.reach.ReachReport` of the rotated targets on the optimum's own IK branches
+    (its ``q`` is the joint path the search chose, and the export writes)."""
     cost: float
     """The path cost of the optimum (inf when no sequence exists)."""
     feasible: bool
@@ -187,18 +188,22 @@ def optimize_tool_rotation(
             )
         }
         angles = np.zeros(n)
+        chosen = np.full(n, -1, dtype=np.int64)
         best = _partial(q, valid, state_cost, rad, step_limit, opts.max_joint_step, w, block)
         if best is not None:
             angles[: len(best)] = rad[best[:, 0]]
+            chosen[: len(best)] = best[:, 1]
             angles[len(best) :] = angles[len(best) - 1] if len(best) else 0.0
         feasible, cost = False, float("inf")
         blocking: tuple[int, ...] = (block,)
     else:
         angles = rad[path[:, 0]]
+        chosen = path[:, 1]
         feasible, why = True, {}
         blocking = ()
     rotated = Targets(rotate_about_tool_z(targets.poses, angles), targets.s, targets.segment, targets.chord)
-    report = check_reachability(robot, rotated, cell=checker, collisions=collisions, options=opts)
+    # the optimum's own joint path: the branches it chose (unwrapped along the path)
+    report = check_reachability(robot, rotated, cell=checker, collisions=collisions, options=opts, branches=chosen)
     return RotationResult(np.degrees(angles), rotated, report, float(cost), feasible, blocking, why, grid, state_ok)
 
 

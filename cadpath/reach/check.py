@@ -145,6 +145,7 @@ def check_reachability(
     collisions: bool = True,
     config: Mapping[str, int] | None = None,
     options: ReachOptions | None = None,
+    branches: Any = None,
 ) -> ReachReport:
     """Check that a robot can follow a path's targets, target by target, with reasons.
 
@@ -162,6 +163,8 @@ def check_reachability(
         collisions: check self-collision (SRDF pairs) and, with ``cell``, robot and tool against it.
         config: pinned configuration, e.g. ``{"elbow": +1, "wrist": -1}``.
         options: thresholds (:class:`~cadpath.reach.report.ReachOptions`).
+        branches: the IK branch (0 to 7) to take at each target, shape (N,), e.g. an optimiser's
+            choice; -1 leaves a target's choice free. None: chosen here.
 
     Returns:
         :class:`~cadpath.reach.report.ReachReport`. Unreachable targets are results, not errors.
@@ -172,6 +175,14 @@ def check_reachability(
     mask = allowed_branches(config)
     sol = robot.solve_ik(poses)
     valid = sol.valid & mask
+    if branches is not None:
+        chosen = np.asarray(branches)
+        if chosen.shape != (len(poses),) or chosen.dtype.kind not in "iu" or np.any((chosen < -1) | (chosen > 7)):
+            raise GeometryError(
+                f"branches must be one IK branch (0 to 7, or -1 for free) per target, shape ({len(poses)},), "
+                f"got shape {chosen.shape}"
+            )
+        valid &= (chosen[:, None] < 0) | (chosen[:, None] == np.arange(8)[None, :])
     any_solved = np.asarray(np.any(sol.solved, axis=1))
     in_limits = np.asarray(np.any(sol.valid, axis=1))
     q_all = sol.q
