@@ -182,3 +182,23 @@ def test_pairs_the_kinematics_keeps_apart_never_collide():
                 data.deactivateCollisionPair(j)
         for q in rng.uniform(model.lowerPositionLimit, model.upperPositionLimit, (3000, 6)):
             assert not pin.computeCollisions(model, mdata, geom, data, q, True), (pair, q)
+
+
+def test_a_single_wrist_singular_pose_checked_from_its_own_solution_is_no_jump():
+    """q5 = 0 or pi: the pose fixes only q4 +- q6; started from its own exact solution, the check
+    takes the free joint from there (ur-analytic-ik's forward kinematics gives the pose)."""
+    robot = load_robot("ur5", base=DH_BASE)
+    rng = np.random.default_rng(19)
+    checked = 0
+    while checked < 60:
+        q = rng.uniform(-np.pi, np.pi, 6)
+        q[4] = 0.0 if checked % 2 else np.pi
+        q[2] = rng.uniform(0.3, 2.8) * rng.choice([-1.0, 1.0])  # away from the elbow singularity
+        pose = fk("ur5", [q])
+        if not robot.solve_ik(pose).valid.any():
+            continue
+        rep = check_reachability(robot, pose, collisions=False, q_start=q)
+        checked += 1
+        assert rep.reason[0] in ("singular", "ok"), (q, rep.reason[0], rep.detail[0])
+        assert rep.joint_step[0] < 1e-6, (q, rep.q[0])
+        np.testing.assert_allclose(fk("ur5", rep.q), pose, atol=1e-9)

@@ -173,7 +173,7 @@ def check_reachability(
     poses = targets.poses if isinstance(targets, Targets) else check_poses(targets, "targets")
     start = None if q_start is None else as_array(q_start, "q_start", (6,))
     mask = allowed_branches(config)
-    sol = robot.solve_ik(poses)
+    sol = robot.solve_ik(poses, q6_hint=None if start is None else float(start[5]))
     valid = sol.valid & mask
     if branches is not None:
         chosen = np.asarray(branches)

@@ -141,7 +141,7 @@ class Robot:
         """Flange poses in the DH base frame the closed-form IK works in, shape (N, 4, 4)."""
         return _DH_BASE_LINK @ self.tool_to_flange_in_base(T_world_tool)
 
-    def solve_ik(self, T_world_tool: Any, *, verify: str = "batch") -> IKSolution:
+    def solve_ik(self, T_world_tool: Any, *, verify: str = "batch", q6_hint: float | None = None) -> IKSolution:
         """All closed-form IK branches of tool poses, verified by forward kinematics.
 
         Args:
@@ -149,6 +149,8 @@ class Robot:
             verify: "batch" checks every branch with the vectorised evaluation of the Pinocchio
                 model (:class:`~cadpath.robot.kinematics.Chain`); "pinocchio" with
                 ``pin.framesForwardKinematics`` one branch at a time (slower, the same result).
+            q6_hint: where the first pose is wrist-singular, the q6 [rad] to stay nearest (the
+                joints the robot starts from); later poses take their neighbour's.
 
         Returns:
             :class:`IKSolution`; branches whose FK misses by more than 1e-9 m / 1e-9 rad are unsolved.
@@ -158,7 +160,7 @@ class Robot:
         poses = check_poses(T_world_tool, "T_world_tool")
         n = len(poses)
         if verify != "batch" or n <= _MIN_CHUNK:
-            return self._solve_ik(poses, verify)
+            return self._solve_ik(poses, verify, q6_hint)
         # blocks of poses written into the result: the temporaries stay a block's size; numpy
         # releases the GIL in its loops, so the blocks run in parallel threads
         q = np.empty((n, 8, 6))
@@ -168,18 +170,18 @@ class Robot:
 
         def solve(a: int) -> None:
             b = min(n, a + block)
-            part = self._solve_ik(poses[a:b], verify)
+            part = self._solve_ik(poses[a:b], verify, q6_hint if a == 0 else None)
             q[a:b], solved[a:b], in_limits[a:b] = part.q, part.solved, part.in_limits
 
         list(_executor().map(solve, range(0, n, block)))
         return IKSolution(q, solved, in_limits)
 
-    def _solve_ik(self, poses: FloatArray, verify: str) -> IKSolution:
+    def _solve_ik(self, poses: FloatArray, verify: str, q6_hint: float | None = None) -> IKSolution:
         flange = self.tool_to_flange_in_base(poses)
         dh_pose = _DH_BASE_LINK @ flange  # as flange_in_dh, reusing the flange poses for the check below
         qs, solved = ur_ik.solve(self.dh, dh_pose[:, :3, :3], dh_pose[:, :3, 3])  # (6, 8, N), (8, N)
         n = len(poses)
-        qs, solved = self._resolve_wrist_singular(dh_pose, qs, solved)
+        qs, solved = self._resolve_wrist_singular(dh_pose, qs, solved, q6_hint)
         flat = qs.reshape(6, 8 * n)
         if verify == "batch":
             rot, pos = self.chain.forward(flat)  # (3, 3, 8N), (3, 8N)
@@ -196,7 +198,7 @@ class Robot:
         return IKSolution(q, solved, in_limits & solved)
 
     def _resolve_wrist_singular(
-        self, dh_pose: FloatArray, qs: FloatArray, solved: NDArray[np.bool_]
+        self, dh_pose: FloatArray, qs: FloatArray, solved: NDArray[np.bool_], q6_hint: float | None = None
     ) -> tuple[FloatArray, NDArray[np.bool_]]:
         """At sin q5 = 0 the pose fixes only q4 + q6 (or q4 - q6), but q6 also moves the wrist's d5
         offset round the common axis, so it decides whether the forearm can close: choose, per
@@ -215,6 +217,8 @@ class Robot:
             hint = qs[5][:, neighbour].reshape(2, 2, 2, -1)[:, :, 0]  # q6 per shoulder, wrist
         else:
             hint = np.zeros((2, 2, 1))
+        if q6_hint is not None and cols[0] == 0:  # the first pose: nearest the joints the robot starts from
+            hint[:, :, 0] = float(q6_hint)
         steps = np.radians(2.5) * np.arange(1, 73)
         offsets = np.concatenate([[0.0], np.ravel(np.column_stack([steps, -steps]))])[:-1]  # nearest first
         k, m = len(offsets), cols.size
