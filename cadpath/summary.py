@@ -88,6 +88,11 @@ def format_summary(path: Path, targets: Targets, surface: Any = None) -> str:
         "steps: straight-line distance between targets; dev: distance of the targets from the intended line or"
     )
     where = "" if surface is not None else ", n/a without the cell"
-    lines.append(f"circle, or from the surface for curves from surface normals{where}; chord: the error the robot")
-    lines.append("makes between targets, the largest distance of the intended curve from the straight move")
+    lines.append(
+        f"circle (the exact edge for pieces of a CAD edge), or from the surface for curves from surface normals{where};"
+    )
+    lines.append(
+        "chord: the error the robot makes between targets, the largest distance of the intended curve (the exact"
+    )
+    lines.append("edge for pieces of a CAD edge) from the straight move")
     return "\n".join(lines)

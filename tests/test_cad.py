@@ -243,3 +243,101 @@ def test_a_projection_that_misses_names_the_target():
         ProjectError, match=r"target 0 \(segment 0\): the tool axis meets no part of the cell within 50 mm"
     ):
         project.derive(parse_project(data, "demo")).targets("seam")
+
+
+def _occ_distance_to_faces(shape, points_mm):  # type: ignore[no-untyped-def]
+    """OpenCascade's exact distance [mm] of each point to the shape's faces (BRepExtrema)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+
+    out = []
+    for p in points_mm:
+        vertex = BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, p))).Vertex()
+        dist = BRepExtrema_DistShapeShape(vertex, shape)
+        assert dist.IsDone()
+        out.append(dist.Value())
+    return np.array(out)
+
+
+def test_targets_on_a_face_boundary_stand_on_that_face():
+    """The demo plate's edge path: targets on the top face's boundary, their tool axes along the
+    side faces. The surface query finds the face they stand on (OpenCascade: 0 mm from the exact
+    faces), not the bottom face 10 mm below, and projection along the axis does not move them."""
+    from OCP.STEPControl import STEPControl_Reader
+
+    from cadpath.project import Project, parse_project
+
+    project = Project.open(ROOT / "assets" / "demo" / "project.json")
+    targets = project.targets("plate_edge")
+    cell = project.cell()
+    reader = STEPControl_Reader()
+    reader.ReadFile(str(ROOT / "assets" / "demo" / "meshes" / "plate.step"))
+    reader.TransferRoots()
+    shape = reader.OneShape()
+    pose = project.part_pose("plate")
+    local_mm = ((targets.positions - pose[:3, 3]) @ pose[:3, :3]) * 1e3
+    exact = _occ_distance_to_faces(shape, local_mm)
+    tolerance = max(s.tolerance for s in project.path_doc("plate_edge").segments)
+    assert exact.max() <= tolerance * 1e3  # mm: on the exact faces (the B-spline's fit within its tolerance)
+    on_surface, _ = cell.surface_along(targets.positions, targets.poses[:, :3, 2])
+    ours = np.linalg.norm(on_surface - targets.positions, axis=1)
+    assert ours.max() <= 0.3e-3  # within the display tessellation's deflection, not 10 mm
+    data = project.doc.model_dump(mode="json")
+    path = next(p for p in data["paths"] if p["name"] == "plate_edge")
+    for seg in path["segments"]:
+        seg["projection"] = "axis"
+    moved = project.derive(parse_project(data, "demo")).targets("plate_edge")
+    assert np.linalg.norm(moved.positions - targets.positions, axis=1).max() <= 0.3e-3
+
+
+def _ellipse_block():  # type: ignore[no-untyped-def]
+    """A prism on an ellipse of semi-axes 60 x 25 mm, 10 mm high (mm)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeWire
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Elips, gp_Pnt, gp_Vec
+
+    ellipse = gp_Elips(gp_Ax2(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1)), 60.0, 25.0)
+    wire = BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(ellipse).Edge()).Wire()
+    return BRepPrimAPI_MakePrism(BRepBuilderAPI_MakeFace(wire).Face(), gp_Vec(0, 0, 10.0)).Shape()
+
+
+def _true_chord_errors(edge_shape, positions):  # type: ignore[no-untyped-def]
+    """For each straight move between targets, the largest distance [m] of the exact edge between
+    them from it: OpenCascade projects the targets onto the curve and evaluates it densely between."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
+    from OCP.gp import gp_Pnt
+
+    adaptor = BRepAdaptor_Curve(edge_shape)
+    first, last = adaptor.FirstParameter(), adaptor.LastParameter()
+    curve = BRep_Tool.Curve_s(edge_shape, first, last)
+    params = []
+    for p in positions:
+        proj = GeomAPI_ProjectPointOnCurve(gp_Pnt(*map(float, p)), curve, first, last)
+        params.append(proj.LowerDistanceParameter())
+    out = []
+    for i in range(len(params) - 1):
+        a, b = positions[i], positions[i + 1]
+        lo, hi = params[i], params[i + 1]
+        if abs(hi - lo) > np.pi:  # across the closed curve's seam
+            hi += (2 * np.pi) * np.sign(lo - hi)
+        u = np.linspace(lo, hi, 400)
+        pts = np.array([[curve.Value(x).X(), curve.Value(x).Y(), curve.Value(x).Z()] for x in u])
+        ab = b - a
+        t = np.clip((pts - a) @ ab / (ab @ ab), 0.0, 1.0)
+        out.append(np.linalg.norm(a + t[:, None] * ab - pts, axis=1).max())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("tolerance", [2e-4, 5e-5])
+def test_chord_errors_on_an_edge_path_are_measured_against_the_exact_edge(tmp_path, tolerance):  # type: ignore[no-untyped-def]
+    block = read_step(write_step(_ellipse_block(), tmp_path / "ellipse.step"))
+    edge = next(e for e in block.edges if e.kind == "ellipse" and abs(e.start[2] - 0.01) < 1e-9)
+    path = path_from_edges(block, [edge.index], step=0.008, tolerance=tolerance)
+    targets = path.discretize()
+    true = _true_chord_errors(edge._shape, targets.positions)  # the part's shape is in metres
+    assert true.max() > 0.3 * tolerance  # the moves do cut the curve (the check is not vacuous)
+    np.testing.assert_allclose(targets.chord, true, atol=2e-7)
+    assert targets.chord.max() <= tolerance

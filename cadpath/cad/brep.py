@@ -22,6 +22,7 @@ import trimesh
 
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
+from cadpath.path.polyline import distance_to_polyline
 
 #: Edge kinds, from OpenCascade's curve types.
 EDGE_KINDS = ("line", "circle", "ellipse", "bspline", "other")
@@ -188,7 +189,7 @@ class BRepPart:
         p = np.asarray(point, dtype=np.float64)
         best: tuple[int, float] | None = None
         for i, line in enumerate(self._pick_lines):
-            d = float(np.min(_segment_distances(p[None], line[:-1], line[1:]))) if len(line) > 1 else np.inf
+            d = float(distance_to_polyline(p[None], line)[0]) if len(line) > 1 else np.inf
             if d <= within and (best is None or d < best[1]):
                 best = (i, d)
         return best
@@ -197,27 +198,6 @@ class BRepPart:
     def _pick_lines(self) -> list[FloatArray]:
         """The edges as polylines within 0.1 mm, for picking (made once)."""
         return self.polylines(1e-4)
-
-
-def _segment_distances(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
-    """Distance of each point (P, 3) to each segment a-b (S, 3), shape (P, S)."""
-    ab = b - a
-    ap = points[:, None, :] - a[None]
-    denom = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    t = np.clip(np.einsum("psj,sj->ps", ap, ab) / denom, 0.0, 1.0)
-    closest = a[None] + t[..., None] * ab[None]
-    return np.asarray(np.linalg.norm(points[:, None, :] - closest, axis=2))
-
-
-def distance_to_polyline(points: Any, line: Any) -> FloatArray:
-    """Distance of each point (P, 3) to a polyline (n, 3), shape (P,) [m]."""
-    pts, ln = np.asarray(points, dtype=np.float64).reshape(-1, 3), np.asarray(line, dtype=np.float64)
-    if len(ln) == 1:
-        return np.asarray(np.linalg.norm(pts - ln[0], axis=1))
-    out = np.empty(len(pts))
-    for lo in range(0, len(pts), 256):  # bounded memory: 256 points x all segments at a time
-        out[lo : lo + 256] = _segment_distances(pts[lo : lo + 256], ln[:-1], ln[1:]).min(axis=1)
-    return out
 
 
 _CURVES = {"GeomAbs_Line": "line", "GeomAbs_Circle": "circle", "GeomAbs_Ellipse": "ellipse"}

@@ -13,14 +13,16 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from cadpath.cad.brep import BRepPart, CadError, Edge, distance_to_polyline
+from cadpath.cad.brep import BRepPart, CadError, Edge
 from cadpath.checks import FloatArray, check_step, check_tolerance
 from cadpath.errors import GeometryError
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
+from cadpath.path.polyline import distance_to_polyline
 from cadpath.path.segments import ArcSegment, LinearSegment, NagataSegment, Segment
 from cadpath.path.targets import Path
 
@@ -140,6 +142,10 @@ def edge_segments(
     return _nagata_fit(edge, u0, u1, fit, keys, lambda pts: pts @ rot.T + shift, common)
 
 
+#: Points of the exact edge kept with each Nagata piece for its chord errors.
+EXACT_SAMPLES = 513
+
+
 def _nagata_fit(
     edge: Edge, u0: float, u1: float, fit: float, keys: Any, to_world: Any, common: dict[str, Any]
 ) -> list[Segment]:
@@ -160,7 +166,9 @@ def _nagata_fit(
             exact = to_world(edge.dense(fit / 20, a, b))
             near = distance_to_polyline(targets, exact).max() <= fit
             if near and distance_to_polyline(exact, targets).max() <= fit:
-                out.append(seg)
+                # chord errors then against the exact edge, sampled finely in its parameter
+                fine = to_world(edge.points(np.linspace(a, b, EXACT_SAMPLES)))
+                out.append(replace(seg, exact=fine))
                 continue
         if depth >= MAX_SPLITS:
             raise CadError(

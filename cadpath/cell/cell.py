@@ -178,6 +178,10 @@ class Cell:
             axes: unit directions, shape (N, 3) (e.g. the tool z of targets).
             reach: largest distance from the point along the axis [m].
 
+        A point within :data:`ON_SURFACE` of the surface whose axis meets it only farther away
+        (past a face's boundary, to another face) takes the closest surface point instead: the
+        surface it stands on.
+
         Returns:
             ``(hits (N, 3) [m], normals (N, 3), found (N,))``; rows not found are NaN.
         """
@@ -221,6 +225,17 @@ class Cell:
         r = rays[keep]
         p = origins[r] + t_hit[keep, None] * ax[r]
         hits[r], normals[r], found[r] = p, self._smooth_normals(tris[keep], p), True
+        # a point standing on the surface whose axis slips past a face's boundary (a target on
+        # the edge of a plate, its axis along the side) meets another face behind it: where the
+        # surface itself is within ON_SURFACE of the point and the axis's hit is several times
+        # farther, the point stands on the surface there
+        far = np.flatnonzero(found & (np.linalg.norm(hits - pts, axis=1) > ON_SURFACE))
+        if far.size:
+            near, near_n, _ = self.closest(pts[far])
+            d_near = np.linalg.norm(near - pts[far], axis=1)
+            d_axis = np.linalg.norm(hits[far] - pts[far], axis=1)
+            stands = (d_near <= ON_SURFACE) & (d_axis > 4.0 * d_near)
+            hits[far[stands]], normals[far[stands]] = near[stands], near_n[stands]
         return hits, normals, found
 
     def _smooth_normals(self, tris: NDArray[np.int64], points: FloatArray) -> FloatArray:
@@ -249,6 +264,10 @@ class Cell:
         """Outward unit surface normals (N, 3) at the surface points nearest ``points`` (N, 3) [m]."""
         return self.closest(points)[1]
 
+
+#: A point this near the surface stands on it [m] (the display tessellation of STEP parts is
+#: within 0.3 mm of the exact faces).
+ON_SURFACE = 5e-4
 
 #: Faces meeting at a sharper angle than this are not smoothed together [degrees].
 SMOOTHING_ANGLE_DEG = 30.0

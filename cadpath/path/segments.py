@@ -20,6 +20,7 @@ from cadpath.path.arc import arc_positions, sagitta
 from cadpath.path.linear import linear_positions
 from cadpath.path.nagata import nagata_positions, normals_positions
 from cadpath.path.orientation import as_quaternions
+from cadpath.path.polyline import chord_errors_against, distance_to_polyline
 
 #: Tool pointing straight down (tool z = world -z): a half turn about x.
 TOOL_DOWN = (0.0, 1.0, 0.0, 0.0)
@@ -187,6 +188,9 @@ class NagataSegment(Segment):
 
     normals: Any = None
     """Unit normals at the two key points, shape (2, 3), for the two-point mode; None for three points."""
+    exact: Any = None
+    """The exact curve this segment fits (a CAD edge's piece), as a dense polyline (M, 3), world
+    frame [m], or None: then chord errors and target distances are measured against it."""
 
     kind: ClassVar[str] = "nagata"
     n_points: ClassVar[tuple[int, ...]] = (2, 3)
@@ -203,12 +207,19 @@ class NagataSegment(Segment):
             )
         elif self.normals is not None:
             raise GeometryError("a three-point nagata segment takes its normals from the circle; pass normals=None")
+        if self.exact is not None:
+            exact = as_array(self.exact, "nagata exact curve", (len(np.asarray(self.exact)), 3))
+            if len(exact) < 2:
+                raise GeometryError(f"the exact curve of a nagata segment takes at least 2 points, got {len(exact)}")
+            object.__setattr__(self, "exact", _frozen(exact))
 
     def _sample(self, step: float) -> Sample:
         if self.normals is not None:
             pts, s, err = normals_positions(
                 self.points[0], self.points[1], self.normals[0], self.normals[1], step, self.spacing, self.tolerance
             )
+            if self.exact is not None:
+                err = chord_errors_against(pts, self.exact)
             return Sample(pts, s, np.array([0.0, s[-1]]), err)
         pts, s, s_mid, err = nagata_positions(
             self.points[0], self.points[1], self.points[2], step, self.spacing, self.tolerance
@@ -216,9 +227,12 @@ class NagataSegment(Segment):
         return Sample(pts, s, np.array([0.0, s_mid, s[-1]]), err)
 
     def deviation(self, points: FloatArray) -> FloatArray | None:
-        """Three points: the signed radial distance from their circle [m]; two (from surface normals): None."""
+        """Three points: the signed radial distance from their circle [m]; two (from surface normals):
+        the distance from the exact curve where it is known, else None."""
         from cadpath.path.circle import circle_from_points
 
+        if self.exact is not None:
+            return distance_to_polyline(points, self.exact)
         if len(self.points) != 3:
             return None
         circle = circle_from_points(*self.points)

@@ -212,13 +212,17 @@ class Robot:
         n = qs.shape[2]
         if cols.size == 0:
             return qs, solved
-        if n > 1:
-            neighbour = np.where(cols > 0, cols - 1, cols + 1)
-            hint = qs[5][:, neighbour].reshape(2, 2, 2, -1)[:, :, 0]  # q6 per shoulder, wrist
-        else:
-            hint = np.zeros((2, 2, 1))
-        if q6_hint is not None and cols[0] == 0:  # the first pose: nearest the joints the robot starts from
-            hint[:, :, 0] = float(q6_hint)
+        # each run of singular poses holds the q6 of the pose before it (after it for a run at
+        # the start; the joints the robot starts from where given), so the wrist stays continuous
+        plain = ~singular.any(axis=0)
+        idx = np.arange(n)
+        before = np.maximum.accumulate(np.where(plain, idx, -1))[cols]
+        after = np.minimum.accumulate(np.where(plain, idx, n)[::-1])[::-1][cols]
+        anchor = np.where(before >= 0, before, np.minimum(after, n - 1))
+        hint = qs[5][:, anchor].reshape(2, 2, 2, -1)[:, :, 0]  # q6 per shoulder, wrist
+        hint = np.where(plain[anchor][None, None, :], hint, 0.0)
+        if q6_hint is not None:  # the run at the start: nearest the joints the robot starts from
+            hint[:, :, before < 0] = float(q6_hint)
         steps = np.radians(2.5) * np.arange(1, 73)
         offsets = np.concatenate([[0.0], np.ravel(np.column_stack([steps, -steps]))])[:-1]  # nearest first
         k, m = len(offsets), cols.size
