@@ -32,7 +32,7 @@ from app.state.results import _derive  # noqa: E402
 from app.studio import Studio  # noqa: E402
 from cadpath.project import Project, dump_project, parse_project  # noqa: E402
 from cadpath.project.schema import PathDoc, SegmentDoc  # noqa: E402
-from tests.test_studio_browser import ARGS, CHROMIUM, free_port  # noqa: E402
+from tests.browser import ARGS, CHROMIUM, free_port  # noqa: E402
 
 
 def big_project(folder: Path, segments: int, paths: int = 20) -> Path:

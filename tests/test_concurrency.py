@@ -21,7 +21,9 @@ from app.state import StudioState
 from app.studio import Studio
 from cadpath.project import read_project
 
-from .test_studio_browser import free_port, wait_for
+from .browser import free_port, wait_for
+
+pytestmark = pytest.mark.slow  # servers, many clients and kills
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -88,12 +90,16 @@ def studio(tmp_path):
     s.server.stop()
 
 
-def _wait_idle(studio, timeout=120.0):
-    """Wait until the callbacks queued on viser's thread pool have run."""
-    time.sleep(1.5)  # typed values are committed once their field is still (app.panels.base.SETTLE)
-    done = threading.Event()
-    studio.server.gui._thread_executor.submit(done.set)
-    assert done.wait(timeout)
+def _wait_idle(studio, timeout=180.0):
+    """Wait until the callbacks queued on viser's thread pool have run and no typed value is still
+    waiting for its field's pause (app.panels.base.SETTLE)."""
+    for _ in range(2):  # a queued callback may start a field's pause: drain, wait for the fields, again
+        done = threading.Event()
+        studio.server.gui._thread_executor.submit(done.set)
+        assert done.wait(timeout)
+        wait_for(
+            lambda: not any(f.busy() for p in studio.panels for f in p.fields), timeout=timeout, what="typed values"
+        )
     with studio.state.lock:
         pass
 
@@ -117,7 +123,7 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
             b.update(studio.station.choice, "path: seam")
             a.update(studio.build.step_mm, 4.0 + 0.01 * k)
         k += 1
-        time.sleep(0.5)
+        time.sleep(0.5)  # the load's pace (2 edits a second per client), not a wait
     _wait_idle(studio)
     assert len(studio.state.doc.paths) == paths0 + clicks  # every New path applied
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
@@ -129,7 +135,7 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
         a.update(studio.robot.base_xyz, (x, 0.0, 0.0))
         last_x = x
         sent += 1
-        time.sleep(0.01)
+        time.sleep(0.01)  # the burst's pace (up to 100 edits a second), not a wait
     _wait_idle(studio)
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
     assert studio.internal_errors == []

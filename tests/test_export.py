@@ -151,6 +151,7 @@ def test_registry_and_bad_options():
 
 @given(seeds)
 @settings(max_examples=10, deadline=None)
+@pytest.mark.slow
 def test_calibration_moves_every_target_by_the_taught_motion(seed):
     project = Project.open(DEMO)
     rng = np.random.default_rng(seed)

@@ -148,6 +148,7 @@ def test_base_placement_reaches_a_path_out_of_reach_from_the_origin():
     assert check_reachability(placed, t, collisions=False).ok.all()
 
 
+@pytest.mark.slow
 def test_cli_optimize_places_the_base(tmp_path, capsys):
     import json
     import shutil

@@ -288,6 +288,7 @@ def _cli(*args):
     )
 
 
+@pytest.mark.slow
 def test_cli_taught_with_negative_coordinates_and_world_frame(tmp_path):
     project = Project.open(DEMO)
     t = controller_in_world(project)

@@ -1,126 +1,22 @@
 """End-to-end: the studio in headless Debian Chromium, driven by Playwright like a user.
 
-Screenshots go to ``test-artifacts/``.
+Every test has a studio of its own on a fresh copy of the demo and a fresh page (tests/conftest.py),
+and waits on state, never on time (tests/browser.py). Screenshots go to ``test-artifacts/``.
 """
 
 from __future__ import annotations
 
-import io
 import json
-import shutil
-import socket
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from app.state import StudioState
-from app.studio import Studio
-
+from .browser import choose, look, open_page, project_to_pixel, screenshot, wait_for, wait_frames
 from .program_parsers import parse_urscript
 
-ROOT = Path(__file__).resolve().parents[1]
-ARTIFACTS = ROOT / "test-artifacts"
-CHROMIUM = "/usr/bin/chromium"
-ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-]
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def wait_for(predicate, timeout=30.0, what="condition"):
-    end = time.time() + timeout
-    while time.time() < end:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def studio(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("studio") / "demo"
-    shutil.copytree(ROOT / "assets" / "demo", folder)
-    state = StudioState.open(folder / "project.json")
-    s = Studio(state, host="127.0.0.1", port=free_port())
-    yield s
-    s.server.stop()
-
-
-@pytest.fixture(scope="module")
-def page(studio):
-    from playwright.sync_api import sync_playwright
-
-    ARTIFACTS.mkdir(exist_ok=True)
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
-        pg = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
-        pg.goto(f"http://127.0.0.1:{studio.server.get_port()}")
-        pg.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
-        wait_for(lambda: len(studio.server.get_clients()) > 0, what="the client to connect")
-        pg.wait_for_function(
-            "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/cell/workpiece'] && "
-            "window.__viserTestpoints.rendererInfo.render.frame > 0",
-            timeout=60000,
-        )
-        time.sleep(1.0)
-        yield pg
-        browser.close()
-
-
-def screenshot(page, name):
-    from PIL import Image
-
-    png = page.screenshot(path=str(ARTIFACTS / name))
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
-
-
-def project_to_pixel(page, studio, name, point):
-    """Pixel of a world point, projected by the browser's own camera through a marker node."""
-    studio.server.scene.add_frame(name, position=tuple(point), show_axes=False)
-    page.wait_for_function(f"() => !!window.__viserMutable.nodeRefFromName['{name}']", timeout=10000)
-    last = None
-    for _ in range(50):  # until the camera has settled
-        now = _pixel(page, name)
-        if last is not None and abs(now[0] - last[0]) < 0.5 and abs(now[1] - last[1]) < 0.5:
-            return now
-        last = now
-        time.sleep(0.2)
-    raise AssertionError("the camera did not settle")
-
-
-def _pixel(page, name):
-    return page.evaluate(
-        """(name) => {
-          const m = window.__viserMutable;
-          const node = m.nodeRefFromName[name];
-          const V = m.camera.position.constructor;
-          const p = node.getWorldPosition(new V()).project(m.camera);
-          const rect = document.querySelector('canvas[data-engine]').getBoundingClientRect();
-          return [rect.left + (p.x + 1) / 2 * rect.width, rect.top + (1 - p.y) / 2 * rect.height];
-        }""",
-        name,
-    )
-
-
-def choose(page, label, option):
-    page.get_by_label(label, exact=True).click()
-    page.get_by_role("option", name=option, exact=True).click()
+def _targets_node(page, name):
+    page.wait_for_function(f"() => !!window.__viserMutable.nodeRefFromName['/paths/{name}/targets']")
 
 
 def test_scene_renders_with_pixels(page):
@@ -152,25 +48,24 @@ def test_build_linear_segment_by_clicking(page, studio):
     assert segment.kind == "linear"
     np.testing.assert_allclose(np.array(segment.points)[:, :2], [(0.34, 0.05), (0.40, 0.05)], atol=0.003)
     assert 10 <= len(d.targets) <= 16  # about 60 mm at 5 mm
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/paths/path1/targets']", timeout=10000)
-    time.sleep(0.5)
+    _targets_node(page, "path1")
     screenshot(page, "02_linear_segment.png")
 
 
 def test_check_reachability_and_scrub(page, studio):
     page.get_by_role("tab", name="Robot").click()
     page.get_by_role("button", name="Check reachability").click()
-    wait_for(lambda: "reachability of" in studio.status_text, what="the reachability check")
-    assert studio.state.reach("path1").ok.all()
+    name = studio.state.selected_path
+    wait_for(lambda: f"reachability of {name!r}" in studio.status_text, what="the reachability check")
+    assert studio.state.reach(name).ok.all()
     track = page.locator(".mantine-Slider-root").first.bounding_box()
     page.mouse.click(track["x"] + 0.6 * track["width"], track["y"] + track["height"] / 2)
     wait_for(lambda: studio.robot.scrub.value >= 3, what="the slider")
     i = int(studio.robot.scrub.value)
     robot, _ = studio.state.robot()
     np.testing.assert_allclose(
-        robot.fk(studio.robot.q_path[i])[0], studio.state.derived("path1").targets.poses[i], atol=1e-9
+        robot.fk(studio.robot.q_path[i])[0], studio.state.derived(name).targets.poses[i], atol=1e-9
     )
-    time.sleep(0.5)
     screenshot(page, "03_reachability_scrubbed.png")
 
 
@@ -182,20 +77,17 @@ def test_download_and_load_back(page, studio, tmp_path):
     info.value.save_as(target)
     downloaded = json.loads(target.read_text())
     assert downloaded == json.loads(studio.state.project_json())
-    studio.state.delete_path("path1")
-    assert "path1" not in studio.state.path_names()
+    with studio.state.lock:
+        studio.state.delete_path("plate_edge")
+    assert "plate_edge" not in studio.state.path_names()
     page.locator("input[type=file]").first.set_input_files(str(target))
-    wait_for(lambda: "path1" in studio.state.path_names(), what="the uploaded project")
+    wait_for(lambda: "plate_edge" in studio.state.path_names(), what="the uploaded project")
     assert json.loads(studio.state.project_json()) == downloaded
 
 
-def test_second_tab_sees_edits_from_the_first(page, studio):
-    context = page.context.browser.new_context(viewport={"width": 1000, "height": 700})
-    second = context.new_page()
-    second.goto(f"http://127.0.0.1:{studio.server.get_port()}")
-    second.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
-    wait_for(lambda: len(studio.server.get_clients()) >= 2, what="the second client")
-    second.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/paths/path1/targets']", timeout=30000)
+def test_second_tab_sees_edits_from_the_first(page, browser, studio):
+    second = open_page(browser, studio, 1000, 700)
+    _targets_node(second, studio.state.selected_path)
     page.get_by_role("tab", name="Build").click()
     field = page.get_by_label("Step k (mm)", exact=True)
     field.fill("2.5")
@@ -203,11 +95,9 @@ def test_second_tab_sees_edits_from_the_first(page, studio):
     name = studio.state.selected_path
     wait_for(lambda: abs(studio.state._path(studio.state.doc, name).segments[0].step - 0.0025) < 1e-12, what="the edit")
     second.get_by_role("tab", name="Build").click()
-    second.wait_for_function(
-        "() => [...document.querySelectorAll('input')].some(i => i.value === '2.5')", timeout=30000
-    )
+    second.wait_for_function("() => [...document.querySelectorAll('input')].some(i => i.value === '2.5')")
     assert studio.state.stats(name)["step_max"] <= 0.0026
-    context.close()
+    second.context.close()
 
 
 def test_export_panel_downloads_a_program(page, studio, tmp_path):
@@ -232,22 +122,18 @@ def test_export_panel_downloads_a_program(page, studio, tmp_path):
 def test_simulation_panel_runs_and_replays(page, studio):
     page.get_by_role("tab", name="Simulate").click()
     page.get_by_role("button", name="Run").click()
-    wait_for(
-        lambda: studio.state.simulation is not None and "simulated" in studio.status_text,
-        timeout=60,
-        what="the simulation",
-    )
+    wait_for(lambda: studio.state.simulation is not None and "simulated" in studio.status_text, what="the simulation")
     runs = studio.state.simulation[1]
     assert runs["fuzzy-pi"].metrics["peak_force_n"] < runs["none"].metrics["peak_force_n"]
-    page.wait_for_function("() => document.querySelectorAll('.uplot').length >= 1", timeout=20000)
+    page.wait_for_function("() => document.querySelectorAll('.uplot').length >= 1")
     page.get_by_role("button", name="Play / pause").click()
-    wait_for(lambda: studio.simulate.replay_slider.value > 50, timeout=30, what="the replay to advance")
+    wait_for(lambda: studio.simulate.replay_slider.value > 50, what="the replay to advance")
     page.get_by_role("button", name="Play / pause").click()  # pause
-    time.sleep(1.0)
+    wait_for(lambda: not studio._playing.is_alive(), what="the replay to pause")
     k = studio.simulate.replay_slider.value
-    time.sleep(0.5)
-    assert studio.simulate.replay_slider.value == k  # paused
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/sim/force']", timeout=10000)
+    wait_frames(page)
+    assert studio.simulate.replay_slider.value == k  # paused: nothing advances it any more
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/sim/force']")
     screenshot(page, "04_simulation_replay.png")
 
 
@@ -265,8 +151,7 @@ def test_failing_target_shows_a_ghost_robot_with_the_reason(page, studio):
     wait_for(lambda: int(studio.robot.scrub.value) == last, what="the scrub to the failing target")
     page.wait_for_function(
         f"() => !!window.__viserMutable.nodeRefFromName['/ghost_{report.reason[last]}'] && "
-        "!!window.__viserMutable.nodeRefFromName['/failure']",
-        timeout=30000,
+        "!!window.__viserMutable.nodeRefFromName['/failure']"
     )
     expected = f"target {last}: {report.reason[last]}"
     label_js = (
@@ -274,12 +159,9 @@ def test_failing_target_shows_a_ghost_robot_with_the_reason(page, studio):
         "(v instanceof Object && !(v instanceof Array) && Object.keys(v).length > 50) ? undefined : v)"
     )
     # an earlier target's label may still be shown while the new one is on its way
-    page.wait_for_function(f"() => ({label_js})().includes({expected!r})", timeout=30000)
+    page.wait_for_function(f"() => ({label_js})().includes({expected!r})")
     assert expected in page.evaluate(label_js)
-    time.sleep(1.0)
     screenshot(page, "05_failing_target_ghost.png")
-    with studio.state.lock:
-        studio.state.set_robot(base=np.eye(4))
 
 
 def test_targets_coloured_by_chord_error(page, studio):
@@ -302,10 +184,7 @@ def test_targets_coloured_by_chord_error(page, studio):
     stretch_segment = d.targets.segment[1:]  # the move into a target belongs to that target's segment
     for i, kind in enumerate(d.kinds):  # every kind has its chord error (0 only on lines)
         assert bool(d.targets.chord_error[stretch_segment == i].max() > 0) == (kind != "linear")
-    for c in studio.server.get_clients().values():
-        c.camera.position = (0.62, -0.32, 0.33)
-        c.camera.look_at = (0.46, 0.0, 0.05)
-    time.sleep(3.0)
+    look(page, studio, (0.62, -0.32, 0.33), (0.46, 0.0, 0.05))
     screenshot(page, "06_chord_error.png")
 
 
@@ -318,13 +197,12 @@ def test_optimise_panel_runs_shows_the_map_and_applies(page, studio):
     box.press("Enter")
     wait_for(lambda: float(studio.optimise.opt_step.value) == 15.0, what="the step field")
     page.get_by_role("button", name="Run optimisation").click()
-    wait_for(lambda: studio.state.optimization is not None and "optimised" in studio.status_text, timeout=120)
+    wait_for(lambda: studio.state.optimization is not None and "optimised" in studio.status_text, what="the search")
     name, result = studio.state.optimization
     assert name == "seam" and result.feasible and "with the optimised rotation" in studio.optimise.opt_md.content
     assert studio.optimise.opt_map.image.shape[0] == 3 * len(result.grid_deg)
     page.get_by_role("button", name="Apply to the path").click()
     wait_for(lambda: studio.state._path(studio.state.doc, "seam").tool_rotation, what="the applied rotation")
-    time.sleep(1.0)
     screenshot(page, "07_optimise_map.png")
     with studio.state.lock:
         studio.state.undo()
@@ -341,10 +219,7 @@ def test_an_edge_click_on_the_step_part_builds_an_exact_path(page, studio):
     page.get_by_role("tab", name="Build").click()
     choose(page, "Mode", "Edge (STEP part)")
     wait_for(lambda: studio.state.mode == "edge", what="edge mode")
-    for c in studio.server.get_clients().values():  # look down at the plate, from beyond it
-        c.camera.position = (0.21, 0.52, 0.30)
-        c.camera.look_at = (0.21, 0.225, 0.0)
-    time.sleep(2.0)
+    look(page, studio, (0.21, 0.52, 0.30), (0.21, 0.225, 0.0))  # down at the plate, from beyond it
     # click on the top face 2 mm outside the hole's rim
     local = hole.center + np.array([hole.radius + 0.002, 0.0, 0.0])
     x, y = project_to_pixel(page, studio, "/test/edge_click", pose[:3, :3] @ local + pose[:3, 3])
@@ -359,17 +234,11 @@ def test_an_edge_click_on_the_step_part_builds_an_exact_path(page, studio):
     radial = np.linalg.norm(d.targets.positions[:, :2] - world_centre[:2], axis=1)
     assert np.max(np.abs(radial - hole.radius)) <= 1e-9
     wait_for(lambda: f"edge {hole.index} (circle" in studio.status_text, what="the status")
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/picked_edges']", timeout=10000)
-    for c in studio.server.get_clients().values():  # closer, for the picture
-        c.camera.position = (0.30, 0.36, 0.14)
-        c.camera.look_at = (0.25, 0.23, 0.0)
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/picked_edges']")
+    look(page, studio, (0.30, 0.36, 0.14), (0.25, 0.23, 0.0))  # closer, for the picture
     page.mouse.move(700, 880)  # off the plate: no hover outline in the picture
-    time.sleep(3.0)
     screenshot(page, "08_edge_path.png")
-    for c in studio.server.get_clients().values():
-        c.camera.position = (0.21, 0.52, 0.30)
-        c.camera.look_at = (0.21, 0.225, 0.0)
-    time.sleep(1.0)
+    look(page, studio, (0.21, 0.52, 0.30), (0.21, 0.225, 0.0))
     # a click on the mesh part is refused with the reason, and the document is unchanged
     before = studio.state.project_json()
     wood = studio.state.project.cell().pick([0.40, 0.0, 0.5], [0, 0, -1]).point
@@ -385,7 +254,7 @@ def test_timing_panel_times_the_program_and_plays_it_in_real_time(page, studio):
         studio.state.select("seam")
     page.get_by_role("tab", name="Timing").click()
     page.get_by_role("button", name="Time the program").click()
-    wait_for(lambda: "timed 'seam'" in studio.status_text, timeout=60, what="the timing")
+    wait_for(lambda: "timed 'seam'" in studio.status_text, what="the timing")
     name, cycle = studio.state.timing
     assert name == "seam" and f"cycle time **{cycle.total:.2f} s**" in studio.timing.time_md.content
     t, tcp, asked = studio.timing.time_plot.data
@@ -393,23 +262,23 @@ def test_timing_panel_times_the_program_and_plays_it_in_real_time(page, studio):
     assert np.max(tcp) <= asked[0] * (1 + 1e-6)
     assert abs(float(studio.timing.timeline.max) - round(cycle.path.duration, 2)) < 1e-9
     page.get_by_role("button", name="Play / pause program").click()
-    wait_for(lambda: float(studio.timing.timeline.value) > 0.2, timeout=20, what="the playback to start")
-    w1, v1 = time.time(), float(studio.timing.timeline.value)
-    time.sleep(2.0)
-    w2, v2 = time.time(), float(studio.timing.timeline.value)
-    assert 0.7 <= (v2 - v1) / (w2 - w1) <= 1.3  # program time runs at wall-clock time at 1x
+    wait_for(lambda: len(studio.timing.playback_log) >= 20, what="the playback to run 20 frames")
     page.get_by_role("button", name="Play / pause program").click()  # pause
     wait_for(lambda: not studio._playing.is_alive(), what="the pause")
+    # program time against the server's own clock at every frame it showed: 1x is real time
+    log = np.array(studio.timing.playback_log)
+    rate = np.diff(log[:, 1]) / np.diff(log[:, 0])
+    np.testing.assert_allclose(rate[log[1:, 1] < cycle.path.duration], 1.0, rtol=1e-9)
     at = float(studio.timing.timeline.value)
-    time.sleep(0.5)
-    assert float(studio.timing.timeline.value) == at  # paused
+    assert at == pytest.approx(round(log[-1, 1], 2))
+    wait_frames(page)
+    assert float(studio.timing.timeline.value) == at  # paused: nothing advances it any more
     q, k = studio.state.timed_joints(at)
     assert cycle.path.t[k] <= at + 1e-9
     robot, _ = studio.state.robot()
     pos = studio.state.project.targets("seam").positions
     near = min(np.linalg.norm(robot.fk(q[None])[0][:3, 3] - pos[j]) for j in (k, min(k + 1, len(pos) - 1)))
     assert near <= 0.006  # the robot is between the targets it passes at that time
-    time.sleep(1.0)
     screenshot(page, "09_timing.png")
 
 
@@ -419,20 +288,17 @@ def test_base_placement_heat_map_and_a_pin_clicked_on_the_map(page, studio):
     before = np.asarray(studio.state.doc.robot.base).copy()
     page.get_by_role("tab", name="Optimise").click()
     page.get_by_role("button", name="Run base placement").click()
-    wait_for(lambda: "base placement for 'seam'" in studio.status_text, timeout=120, what="the base placement")
+    wait_for(lambda: "base placement for 'seam'" in studio.status_text, what="the base placement")
     name, result = studio.state.base_search
     assert name == "seam" and result.report.fraction == 1.0
     assert len(result.heat) == 49 and np.all((result.heat[:, 2] >= 0) & (result.heat[:, 2] <= 1))
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/base_heat']", timeout=10000)
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/base_heat']")
     page.get_by_role("button", name="Move the robot there").click()
     wait_for(lambda: "robot moved to" in studio.status_text, what="the robot to move")
     np.testing.assert_allclose(studio.state.doc.robot.base, result.base, atol=1e-12)
     np.testing.assert_allclose(np.asarray(studio.robot.base_xyz.value) / 1e3, result.base[:3, 3], atol=1e-6)
-    for c in studio.server.get_clients().values():  # from above
-        c.camera.position = (0.2, -1.0, 1.1)
-        c.camera.look_at = (0.1, 0.0, 0.0)
+    look(page, studio, (0.2, -1.0, 1.1), (0.1, 0.0, 0.0))  # from above
     page.mouse.move(700, 880)
-    time.sleep(3.0)
     screenshot(page, "10_base_placement.png")
 
     hist = [np.asarray(doc.robot.base)[:2, 3].tolist() for _, doc in studio.state.history[-4:]]
@@ -445,21 +311,18 @@ def test_base_placement_heat_map_and_a_pin_clicked_on_the_map(page, studio):
     box.press("Enter")
     wait_for(lambda: float(studio.optimise.opt_step.value) == 15.0, what="the step field")
     page.get_by_role("button", name="Run optimisation").click()
-    wait_for(lambda: "optimised 'seam'" in studio.status_text, timeout=120, what="the optimisation")
+    wait_for(lambda: "optimised 'seam'" in studio.status_text, what="the optimisation")
     _, first = studio.state.optimization
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/opt_map']", timeout=10000)
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/opt_map']")
     grid = np.asarray(first.grid_deg)
     target, j = 40, int(np.argmin(np.abs(grid - 90.0)))
     (cx, cy, cz), (w, h) = studio.optimise.MAP_CENTRE, studio.optimise.MAP_SIZE
     n = len(first.angles_deg)
     point = (cx - w / 2 + (target + 0.5) / n * w, cy, cz - h / 2 + (j + 0.5) / len(grid) * h)
-    for c in studio.server.get_clients().values():
-        c.camera.position = (cx, cy - 0.5, cz)  # in front of the map, past the robot
-        c.camera.look_at = (cx, cy, cz)
-    time.sleep(2.0)
+    look(page, studio, (cx, cy - 0.5, cz), (cx, cy, cz))  # in front of the map, past the robot
     x, y = project_to_pixel(page, studio, "/test/map_click", point)
     page.mouse.click(x, y)
-    wait_for(lambda: "pinned the tool at" in studio.status_text, timeout=120, what="the pin")
+    wait_for(lambda: "pinned the tool at" in studio.status_text, what="the pin")
     pins = studio.state.pins["seam"]
     ((pinned_target, pinned_angle),) = pins.items()
     assert abs(pinned_target - target) <= 1 and pinned_angle == grid[j]

@@ -1,10 +1,9 @@
 """The studio as a document editor, in headless Debian Chromium: bound fields, undo, the station
-tree, per-tab picks, the view and the demo as a copy. Screenshots go to ``test-artifacts/``."""
+tree, per-tab picks, the view and the demo as a copy. Each test has its own studio and page
+(tests/conftest.py) and waits on state (tests/browser.py). Screenshots go to ``test-artifacts/``."""
 
 from __future__ import annotations
 
-import shutil
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,49 +15,9 @@ from app.state import StudioState
 from app.studio import Studio
 from cadpath.demo import demo_project
 
-from .test_studio_browser import ARGS, ARTIFACTS, CHROMIUM, choose, free_port, project_to_pixel, screenshot, wait_for
+from .browser import choose, free_port, open_page, project_to_pixel, screenshot, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _open_page(browser, studio):
-    pg = browser.new_page(viewport={"width": 1400, "height": 900}, accept_downloads=True)
-    pg.goto(f"http://127.0.0.1:{studio.server.get_port()}")
-    pg.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=60000)
-    pg.wait_for_function(
-        "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/cell/workpiece'] && "
-        "window.__viserTestpoints.rendererInfo.render.frame > 0",
-        timeout=60000,
-    )
-    return pg
-
-
-@pytest.fixture(scope="module")
-def studio(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("editor") / "demo"
-    shutil.copytree(ROOT / "assets" / "demo", folder)
-    s = Studio(StudioState.open(folder / "project.json"), host="127.0.0.1", port=free_port())
-    yield s
-    s.server.stop()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    ARTIFACTS.mkdir(exist_ok=True)
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=ARGS)
-        yield b
-        b.close()
-
-
-@pytest.fixture(scope="module")
-def page(browser, studio):
-    pg = _open_page(browser, studio)
-    wait_for(lambda: len(studio.server.get_clients()) > 0, what="the client to connect")
-    time.sleep(1.0)
-    return pg
 
 
 def _yaw(studio):
@@ -92,7 +51,7 @@ def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
     # the browser's own camera (three.js), not only the server's record of it: compared with a
     # marker node placed where the camera should be (the browser's world axes are not viser's)
     studio.server.scene.add_frame("/test/camera", position=tuple(position), show_axes=False)
-    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/test/camera']", timeout=10000)
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/test/camera']")
 
     def camera_offset():
         return page.evaluate(
@@ -103,7 +62,6 @@ def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
 
     wait_for(lambda: camera_offset() < 1e-3, what="the browser's camera at the fitted position")
     page.mouse.move(5, 450)
-    time.sleep(1.0)
     screenshot(page, "21_top_view_fitted.png")
     page.get_by_role("button", name="Cell", exact=True).click()
     wait_for(lambda: "view fitted to the cell" in studio.status_text, what="the fit to the cell")
@@ -117,7 +75,7 @@ def test_a_typed_value_is_one_undo_step_and_undo_shows_in_the_field(page, studio
     yaw.press_sequentially("-45", delay=80)  # three key presses
     yaw.press("Enter")
     wait_for(lambda: abs(_yaw(studio) + 45.0) < 1e-9, what="the yaw edit")
-    time.sleep(1.0)
+    wait_for(lambda: not any(f.busy() for f in studio.robot.fields), what="no edit still on its way")
     assert len(studio.state.history) == steps + 1 and studio.state.undo_label() == "robot base yaw"
     page.get_by_role("tab", name="Build").click()
     page.get_by_role("button", name="Undo: robot base yaw").click()
@@ -131,6 +89,25 @@ def test_a_typed_value_is_one_undo_step_and_undo_shows_in_the_field(page, studio
     wait_for(lambda: abs(np.asarray(studio.state.doc.robot.tcp)[2, 3] - 0.12) < 1e-12, what="the TCP edit")
     assert abs(_yaw(studio)) < 1e-9  # the undone yaw did not come back with the next edit
     screenshot(page, "22_fields_follow_undo.png")
+
+
+def test_keys_that_arrive_slowly_are_still_one_undo_step(page, studio):
+    """A slow connection: each key arrives after the field's pause, so intermediate values commit,
+    but one field's commits in a row are one undo step back to the value before the first key."""
+    from app.panels.base import SETTLE
+
+    page.get_by_role("tab", name="Robot").click()
+    yaw = page.get_by_label("Base yaw (deg)", exact=True)
+    steps = len(studio.state.history)
+    yaw.fill("")
+    yaw.press_sequentially("-45", delay=int(1500 * SETTLE))  # every key after the pause
+    yaw.press("Enter")
+    wait_for(lambda: abs(_yaw(studio) + 45.0) < 1e-9, what="the yaw edit")
+    wait_for(lambda: not any(f.busy() for f in studio.robot.fields), what="no edit still on its way")
+    assert len(studio.state.history) == steps + 1 and studio.state.undo_label() == "robot base yaw"
+    with studio.state.lock:
+        studio.state.undo()
+    assert abs(_yaw(studio)) < 1e-9  # back to before the first key, not to -4
 
 
 def test_an_invalid_value_is_refused_and_the_field_restored(page, studio):
@@ -193,8 +170,7 @@ def test_a_path_gets_a_work_frame_in_the_station(page, studio):
 
 
 def test_picks_belong_to_the_tab_that_makes_them(page, browser, studio):
-    second = _open_page(browser, studio)
-    wait_for(lambda: len(studio.server.get_clients()) >= 2, what="the second tab")
+    second = open_page(browser, studio)
     with studio.state.lock:
         studio.state.new_path("two_tabs")
         studio.state.set_mode("linear")
@@ -203,15 +179,14 @@ def test_picks_belong_to_the_tab_that_makes_them(page, browser, studio):
         z = studio.state.project.cell().pick([xy[0], xy[1], 0.5], [0, 0, -1]).point[2]
         points.append((xy[0], xy[1], z))
         pg.mouse.click(*project_to_pixel(pg, studio, f"/test/pick{i}", (xy[0], xy[1], z)))
-        time.sleep(0.8)
+        if i < 2:  # the first tab's pick, then the second's, are held; the third makes the segment
+            wait_for(lambda i=i: sum(len(p) for p in studio.state.picks.values()) == i + 1, what=f"pick {i}")
     seg = wait_for(lambda: studio.state._path(studio.state.doc, "two_tabs").segments, what="the first tab's segment")
     np.testing.assert_allclose(np.asarray(seg[0].points)[:, :2], [points[0][:2], points[2][:2]], atol=2e-3)
     assert sum(len(p) for p in studio.state.picks.values()) == 1  # the second tab's pick waits for its partner
     page.mouse.move(5, 450)
     screenshot(page, "25_picks_per_tab.png")
-    second.close()
-    with studio.state.lock:
-        studio.state.set_mode("off")
+    second.context.close()
 
 
 def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(browser, tmp_path):
@@ -220,19 +195,19 @@ def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(browser, tmp
     work.mkdir()
     s = Studio(StudioState.open_copy(demo_project(), work), host="127.0.0.1", port=free_port())
     try:
-        pg = _open_page(browser, s)
+        pg = open_page(browser, s)
         pg.get_by_role("tab", name="File").click()
         pg.get_by_role("button", name="Save", exact=True).click()
         wait_for(lambda: "no file of its own yet" in s.status_text, what="the refusal to overwrite the demo")
         # viser's text inputs have no id for their label: the input beside the label
         field = pg.locator("xpath=//label[normalize-space()='Save as (file name)']/ancestor::div[.//input][1]//input")
         field.fill("my_cell.json")
-        time.sleep(0.5)
+        wait_for(lambda: s.files.save_as_text.value == "my_cell.json", what="the file name at the server")
         pg.get_by_role("button", name="Save as", exact=True).click()
         wait_for(lambda: (work / "my_cell.json").is_file(), what="the saved copy")
         assert demo_project().read_bytes() == before
         assert (work / "meshes" / "workpiece.stl").is_file()
         assert StudioState.open(work / "my_cell.json").doc == s.state.doc
-        pg.close()
+        pg.context.close()
     finally:
         s.server.stop()

@@ -8,7 +8,6 @@ import subprocess
 import sys
 import sysconfig
 import threading
-import time
 import tomllib
 import urllib.request
 import venv
@@ -16,6 +15,10 @@ from pathlib import Path
 
 import pytest
 from setuptools import find_packages
+
+from tests.browser import wait_for
+
+pytestmark = pytest.mark.slow  # builds and installs the wheel
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,9 +90,10 @@ def test_the_installed_wheel_runs_cadpath_studio(installed):
     reader = threading.Thread(target=lambda: lines.extend(iter(proc.stdout.readline, "")), daemon=True)
     reader.start()
     try:
-        end = time.time() + 180
-        while time.time() < end and proc.poll() is None and not any("cadpath studio on" in s for s in lines):
-            time.sleep(0.2)  # until the studio says where it runs
+        wait_for(
+            lambda: proc.poll() is not None or any("cadpath studio on" in s for s in lines),
+            what="the studio to say where it runs",
+        )
         assert "a copy of the bundled demo" in "".join(lines), "".join(lines)
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as r:
             assert r.status == 200

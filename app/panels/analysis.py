@@ -192,9 +192,15 @@ class OptimisePanel(Panel):
         self.studio.set_status("applied the optimised tool rotation")
 
 
+#: Frames of a playback kept as (server clock [s], program time [s]) for checking its rate.
+PLAYBACK_LOG = 10_000
+
+
 class TimingPanel(Panel):
     def __init__(self, studio: Any) -> None:
         super().__init__(studio)
+        self.playback_log: list[tuple[float, float]] = []
+        """The last playback's frames: (the server's clock [s], the program time it showed [s])."""
         gui, g = studio.server.gui, studio.guard
         self.time_speed = gui.add_number("TCP speed (mm/s)", initial_value=50.0, min=0.1, max=5000.0, step=1.0)
         self.time_accel = gui.add_number("TCP accel (mm/s²)", initial_value=500.0, min=1.0, max=1e5, step=10.0)
@@ -285,12 +291,15 @@ class TimingPanel(Panel):
         duration = self.state.timing[1].path.duration
         start = 0.0 if float(self.timeline.value) >= duration - 1e-6 else float(self.timeline.value)
         clock = [time.perf_counter(), start]  # wall time and program time at the last frame
+        self.playback_log = [(clock[0], start)]
 
         def advance() -> bool:
             rate = float(self.play_rate.value.rstrip("x"))
             now = time.perf_counter()
             at = min(duration, clock[1] + (now - clock[0]) * rate)  # real time, scaled
             clock[:] = [now, at]
+            if len(self.playback_log) < PLAYBACK_LOG:
+                self.playback_log.append((now, at))
             self.timeline.value = round(at, 2)
             self._show_time(at)
             return at < duration

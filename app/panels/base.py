@@ -3,7 +3,10 @@
 A bound field shows a value read from the state and writes an edit back through the state. viser's
 inputs send every key press and report neither Enter nor leaving the field, so a typed value is
 committed once the field has been still for :data:`SETTLE` seconds (pressing Enter or leaving the
-field is such a pause): one edit, one undo step, however many keys it took. A value the state
+field is such a pause): one edit, one undo step, however many keys it took. Keys that arrive
+further apart (typing slowly, a slow connection) commit intermediate values, but the commits of one
+field that follow one another are merged into one undo step (``MERGE_WINDOW`` in the document
+state), so undo goes back to the value before the first key. A value the state
 refuses is taken back (the field shows the document's value again) and the reason goes to the
 status line and a notification. After every change of the document, from any tab or by undo, each
 field that is not being typed in shows the document's value.
@@ -119,7 +122,11 @@ class Bound:
                 if _same(value, self.read()):
                     self.last = value
                     return
-                text = self.write(value)
+                studio.state.merge_key = self  # this field's commits in a row are one undo step
+                try:
+                    text = self.write(value)
+                finally:
+                    studio.state.merge_key = None
                 self.last = value
             except Exception as err:
                 self.show(self.read())

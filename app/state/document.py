@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import shutil
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path as FilePath
 from typing import Any
@@ -24,6 +25,9 @@ from cadpath.project.schema import PathDoc, reference_problems
 
 #: Versions kept for undo.
 MAX_HISTORY = 200
+#: Commits of one field this close together [s] (and nothing else between) are one undo step: a
+#: value typed slowly, or over a slow connection, whose keys arrive apart.
+MERGE_WINDOW = 5.0
 
 
 class TextOf:
@@ -81,6 +85,10 @@ class DocumentState:
         self.offered_recovery = None
         self.save_folder = None
         self._path_json = TextOf(lambda p: p.model_dump_json(exclude_none=True))
+        self.merge_key: Any = None
+        """Set by a field for its commit: commits of one field that follow one another (within
+        :data:`MERGE_WINDOW`, nothing else between) are one undo step."""
+        self._last_merge: tuple[Any, float] | None = None
 
     @property
     def doc(self) -> ProjectDoc:
@@ -157,8 +165,20 @@ class DocumentState:
                 if p.segments:
                     self._derive_in(candidate, p)
             self._autosave(checked)
-            self.history.append((label, self.doc))
-            del self.history[:-MAX_HISTORY]
+            now, key = time.monotonic(), self.merge_key
+            last = self._last_merge
+            merge = (
+                key is not None
+                and last is not None
+                and last[0] == key
+                and now - last[1] <= MERGE_WINDOW
+                and bool(self.history)
+                and self.history[-1][0] == label
+            )
+            if not merge:  # a typed value arriving in bursts stays one step: the version before its first
+                self.history.append((label, self.doc))
+                del self.history[:-MAX_HISTORY]
+            self._last_merge = None if key is None else (key, now)
             self.future.clear()
             self.project = candidate
             if select is not None:
@@ -192,6 +212,7 @@ class DocumentState:
             label, doc = self.history[-1]
             current = self.doc
             self._restore(doc)
+            self._last_merge = None
             self.history.pop()
             self.future.append((label, current))
         self._notify()
@@ -205,6 +226,7 @@ class DocumentState:
             label, doc = self.future[-1]
             current = self.doc
             self._restore(doc)
+            self._last_merge = None
             self.future.pop()
             self.history.append((label, current))
         self._notify()
