@@ -186,6 +186,11 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         range_deg, step_deg = (float(v) for v in args.rotation.split(":"))
     except ValueError:
         raise CadpathError(f"--rotation must be RANGE:STEP in degrees, e.g. 180:5, got {args.rotation!r}") from None
+    if not (0.0 <= range_deg <= 180.0 and 0.5 <= step_deg <= 90.0):
+        raise CadpathError(
+            f"--rotation must be RANGE:STEP with a range of 0 to 180 deg and a step of 0.5 to 90 deg, got {args.rotation!r}"
+        )
+    project.path_doc(name)  # a path of this project (named in the error otherwise)
     robot = project.robot()
     checker = CollisionChecker(robot, project.cell().world_meshes())
     doc = project.doc.model_copy(deep=True)

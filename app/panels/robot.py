@@ -85,8 +85,8 @@ class RobotPanel(Panel):
         return (x, y, z)
 
     def _base_yaw(self) -> float:
-        b = self._base()
-        return round(float(np.degrees(np.arctan2(b[1, 0], b[0, 0]))), 6)
+        """The base's yaw: the first of its z-y-x angles about the world axes [deg]."""
+        return round(base_yaw_deg(self._base()), 6)
 
     def _tcp_z(self) -> float:
         return round(float(np.asarray(self.state.doc.robot.tcp)[2, 3]) * 1e3, 6)
@@ -108,9 +108,7 @@ class RobotPanel(Panel):
         yaw = float(value)
         if not (np.isfinite(yaw) and abs(yaw) <= 360.0):
             raise StudioError(f"the base yaw must be within +-360 deg, got {value!r}")
-        base = self._base().copy()
-        c, s = np.cos(np.radians(yaw)), np.sin(np.radians(yaw))
-        base[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+        base = with_base_yaw(self._base(), yaw)
         self.state.set_robot(base=base, label="robot base yaw")
         return f"robot base yaw {yaw:g} deg (undo to go back)"
 
@@ -155,3 +153,24 @@ class RobotPanel(Panel):
         self.scrub.max = max(1, len(report) - 1)
         self.show_target(int(np.clip(self.scrub.value, 0, len(report) - 1)))
         self.reach_md.content = report.summary(max_rows=15).replace("\n", "  \n")
+
+
+def base_yaw_deg(base: Any) -> float:
+    """The yaw of a base pose (4, 4): the first of its z-y-x angles about the world axes [deg]."""
+    import warnings
+
+    from scipy.spatial.transform import Rotation
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # gimbal lock (a base tilted by 90 deg about y): yaw still defined
+        return float(Rotation.from_matrix(np.asarray(base)[:3, :3]).as_euler("ZYX", degrees=True)[0])
+
+
+def with_base_yaw(base: Any, yaw_deg: float) -> Any:
+    """The base pose turned about the world z axis through its origin to ``yaw_deg``: its tilt (a
+    wall or ceiling mount) is kept, only the yaw changes."""
+    out = np.array(base, dtype=np.float64)
+    turn = np.radians(yaw_deg - base_yaw_deg(out))
+    c, s = np.cos(turn), np.sin(turn)
+    out[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ out[:3, :3]
+    return out

@@ -84,6 +84,8 @@ class DocumentState:
         self.lock = threading.RLock()
         self.offered_recovery = None
         self.save_folder = None
+        self.temporary_copy: FilePath | None = None
+        """The temporary folder of a project opened as a copy (removed once the copy is saved)."""
         self._path_json = TextOf(lambda p: p.model_dump_json(exclude_none=True))
         self.merge_key: Any = None
         """Set by a field for its commit: commits of one field that follow one another (within
@@ -257,14 +259,16 @@ class DocumentState:
                 f"the edit is not applied: the unsaved work cannot be kept in {self.recovery_path} ({err.strerror or err})"
             ) from err
 
-    def _find_recovery(self) -> FilePath | None:
+    def _find_recovery(self, *, always: bool = False) -> FilePath | None:
+        """The recovery file when it holds work other than the document and is newer than the
+        project's file (``always``: whatever its age, for a copy that has no file of its own)."""
         from cadpath.project import read_project
 
         rec, proj = self.recovery_path, self.project.path
-        if rec is None or not rec.is_file() or proj is None:
+        if rec is None or not rec.is_file() or (proj is None and not always):
             return None
         try:
-            newer = rec.stat().st_mtime > proj.stat().st_mtime
+            newer = always or proj is None or rec.stat().st_mtime > proj.stat().st_mtime
             differs = read_project(rec) != self.doc
         except (OSError, CadpathError):
             return None
@@ -332,6 +336,9 @@ class DocumentState:
         if self.save_folder is not None:  # the copy now lives in its own folder
             self.project = Project(self.doc, target.resolve().parent, target.resolve())
             self.save_folder = None
+            if self.temporary_copy is not None:
+                shutil.rmtree(self.temporary_copy, ignore_errors=True)
+                self.temporary_copy = None
         if self.recovery_path is not None:
             self.recovery_path.unlink(missing_ok=True)
             self.recovery_path = target.with_suffix(".recovery.json")

@@ -18,6 +18,9 @@ from app.state.station import MAX_UPLOAD, Station
 from cadpath.options import PROJECTIONS
 from cadpath.project import Project
 
+#: The recovery file of the bundled demo's copy, in the folder it is saved into (the working folder).
+DEMO_RECOVERY = "cadpath-demo.recovery.json"
+
 __all__ = [
     "EDGE_PICKS",
     "FRAME_RULES",
@@ -57,11 +60,20 @@ class StudioState(Results, Picking, Station, Analysis, DocumentState):
     @classmethod
     def open_copy(cls, path: str | FilePath, save_folder: str | FilePath) -> StudioState:
         """Open a copy of a project that must stay as it is (the bundled demo): it is copied with
-        its folder to a temporary place, and saving asks for a name in ``save_folder``."""
+        its folder to a temporary place (removed when the process ends or the copy is saved), and
+        saving asks for a name in ``save_folder``. Every edit is autosaved from the first one to
+        :data:`DEMO_RECOVERY` in ``save_folder``, and unsaved work found there is offered."""
+        import atexit
+
         source = FilePath(path).resolve()
-        work = FilePath(tempfile.mkdtemp(prefix="cadpath-")) / source.parent.name
+        temp = FilePath(tempfile.mkdtemp(prefix="cadpath-"))
+        atexit.register(shutil.rmtree, temp, ignore_errors=True)
+        work = temp / source.parent.name
         shutil.copytree(source.parent, work, ignore=shutil.ignore_patterns("*.recovery.json", ".*"))
-        state = cls(Project.open(work / source.name), None)
+        folder = FilePath(save_folder).resolve()
+        state = cls(Project.open(work / source.name), folder / DEMO_RECOVERY)
         state.project.path = None
-        state.save_folder = FilePath(save_folder).resolve()
+        state.save_folder = folder
+        state.temporary_copy = temp
+        state.offered_recovery = state._find_recovery(always=True)
         return state

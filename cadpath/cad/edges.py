@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from cadpath import tolerances as tol
+from cadpath.budget import MIN_EDGE_STEP, MIN_EDGE_TOLERANCE, refuse_over
 from cadpath.cad.brep import BRepPart, CadError, Edge
 from cadpath.checks import FloatArray, check_step, check_tolerance
 from cadpath.errors import GeometryError
@@ -96,7 +98,12 @@ def edge_segments(
     """
     step = check_step(step)
     tolerance = check_tolerance(tolerance)
+    if step < MIN_EDGE_STEP:
+        raise CadError(f"the step along an edge must be at least {MIN_EDGE_STEP * 1e3:g} mm, got {step!r} m")
+    if tolerance is not None and tolerance < MIN_EDGE_TOLERANCE:
+        raise CadError(f"an edge's tolerance must be at least {MIN_EDGE_TOLERANCE * 1e3:g} mm, got {tolerance!r} m")
     edge = part.edge(edge_index)
+    refuse_over(f"targets along edge {edge.index}", edge.length / step, tol.MAX_TARGETS_PER_PATH, "use a larger step")
     if edge._curve is None:
         raise CadError(f"edge {edge.index} of {part.name!r} is degenerate (a point); it has no path")
     u0, u1 = (edge.first, edge.last) if u_range is None else (float(u_range[0]), float(u_range[1]))
@@ -109,6 +116,15 @@ def edge_segments(
     rot, shift = place[:3, :3], place[:3, 3]
     sign = 1.0 if u1 > u0 else -1.0
 
+    if (
+        face is not None
+        and face != "bisector"
+        and (isinstance(face, bool) or not isinstance(face, (int, np.integer)) or int(face) not in edge.faces)
+    ):
+        raise CadError(
+            f"face {face!r} is not a face of edge {edge.index} (its faces: {', '.join(map(str, edge.faces))}); "
+            "give one of them, 'bisector' or None"
+        )
     chosen = edge.faces if face == "bisector" else [_default_face(part, edge) if face is None else face]
     planar = all(isinstance(f, (int, np.integer)) and part.faces[int(f)].kind == "plane" for f in chosen)
 

@@ -144,6 +144,34 @@ def _check_options(opt: ExportOptions) -> None:
         raise ExportError(f"home must be 6 finite joint angles in degrees, got {opt.home_deg!r}")
 
 
+def _checked_home(project: Any, options: ExportOptions, report: Any, checker: Any) -> list[str]:
+    """Check the home joints (limits always; collisions there and along the joint moves to the
+    approach and back, unless forced: then the program's header says so). Returns header notes."""
+    from cadpath.errors import GeometryError
+    from cadpath.reach import CollisionChecker, check_joint_position, swept_collision
+
+    robot = project.robot()
+    home = np.radians(np.asarray(options.home_deg, dtype=np.float64))
+    try:
+        check_joint_position(robot, home, "home")
+    except GeometryError as err:
+        raise ExportError(str(err)) from None
+    if checker is None:
+        checker = CollisionChecker(robot, project.cell().world_meshes())
+    notes = []
+    problems = []
+    if bool(checker.colliding(home[None])[0]):
+        problems.append(f"home: the robot collides there ({checker.first_pair(home) or 'collision'})")
+    for what, a, b in (("to the approach", home, report.q[0]), ("home", report.q[-1], home)):
+        hit = swept_collision(checker, a, b)
+        if hit is not None:
+            problems.append(f"the joint move {what} collides {hit[0] * 100:.0f} % of the way ({hit[1]})")
+    if problems and not options.force:
+        raise ExportError("; ".join(problems) + "; choose another home, or force the export (the file then says so)")
+    notes += [f"WARNING: {p}" for p in problems]
+    return notes
+
+
 def file_stem(name: str, fmt: str) -> str:
     """The file name stem of an export: the program's name in its language (KRL: DEF name = file name)."""
     if fmt in _LANGUAGES:
@@ -194,6 +222,7 @@ def export_path(
     approach_poses = _line(executed_path[0], options.approach)[::-1]
     retract_poses = _line(executed_path[-1], options.approach)
     executed = np.concatenate([approach_poses, executed_path, retract_poses])
+    checker = None
     if check is None:
         from cadpath.reach import CollisionChecker, check_reachability
 
@@ -238,6 +267,7 @@ def export_path(
             + "; fix them, or force the export (the file then lists them)"
         )
     if options.home_deg is not None:
+        notes += _checked_home(project, options, report, checker)
         notes.append("home: " + ", ".join(f"{v:g}" for v in options.home_deg) + " deg (joints of the robot run on)")
     arcs = _arcs(project, name, world.segment, invert_pose(T_world_frame)) if options.arcs == "circular" else ()
     move_speeds = None

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from cadpath.budget import MAX_BASE_CANDIDATES, MAX_BASE_OFFSET, refuse_over
 from cadpath.checks import FloatArray
 from cadpath.errors import GeometryError
 from cadpath.path.targets import Targets
@@ -39,13 +40,22 @@ def _pose(x: float, y: float, z: float, yaw: float) -> FloatArray:
     return t
 
 
-def _range(value: Any, name: str) -> tuple[float, float]:
+#: Widest yaw range [deg].
+MAX_YAW_RANGE = 360.0
+
+
+def _range(value: Any, name: str, limit: float, unit: str) -> tuple[float, float]:
     try:
         lo, hi = (float(v) for v in value)
     except (TypeError, ValueError):
         raise GeometryError(f"{name} must be a (low, high) pair of numbers, got {value!r}") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
         raise GeometryError(f"{name} must be finite with low <= high, got {value!r}")
+    if name == "yaw_deg":
+        if hi - lo > MAX_YAW_RANGE or max(abs(lo), abs(hi)) > 2 * MAX_YAW_RANGE:
+            raise GeometryError(f"yaw_deg must span at most {MAX_YAW_RANGE:g} deg within +-720, got {value!r}")
+    elif max(abs(lo), abs(hi)) > limit:
+        raise GeometryError(f"{name} must lie within +-{limit:g} {unit} of the world origin (a cell), got {value!r}")
     return lo, hi
 
 
@@ -79,7 +89,23 @@ def optimize_base(
 
     from cadpath.reach import CollisionChecker
 
-    xr, yr, wr = _range(x, "x"), _range(y, "y"), _range(yaw_deg, "yaw_deg")
+    xr, yr = _range(x, "x", MAX_BASE_OFFSET, "m"), _range(y, "y", MAX_BASE_OFFSET, "m")
+    wr = _range(yaw_deg, "yaw_deg", MAX_YAW_RANGE, "deg")
+    if (
+        isinstance(grid, bool)
+        or not isinstance(grid, int)
+        or grid < 1
+        or isinstance(yaw_steps, bool)
+        or not isinstance(yaw_steps, int)
+        or yaw_steps < 1
+    ):
+        raise GeometryError(f"grid and yaw_steps must be whole numbers >= 1, got {grid!r} and {yaw_steps!r}")
+    refuse_over(
+        "base placement candidates (grid^2 x yaw steps)",
+        grid * grid * yaw_steps,
+        MAX_BASE_CANDIDATES,
+        "use a coarser grid",
+    )
     height = float(robot.base[2, 3]) if z is None else float(z)
     count = 0
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cadpath.budget import MAX_SEARCH_STATES, refuse_over
 from cadpath.checks import FloatArray
 from cadpath.errors import GeometryError
 from cadpath.path.targets import Targets
@@ -145,6 +146,12 @@ def optimize_tool_rotation(
     if range_deg >= 180.0 - 1e-9 and len(grid) > 1 and abs(grid[-1] - grid[0] - 360.0) < 1e-9:
         grid = grid[:-1]  # +180 is -180
     k = len(grid)
+    refuse_over(
+        "states of the rotation search (targets x angles x 8 branches)",
+        8 * n * k,
+        MAX_SEARCH_STATES,
+        "use a larger angle step or a smaller range",
+    )
     step_limit = np.radians(max_angle_step_deg if max_angle_step_deg is not None else 2 * step_deg) + 1e-12
     rad = np.radians(grid)
     poses = rotate_about_tool_z(np.repeat(targets.poses, k, axis=0), np.tile(rad, n))

@@ -106,6 +106,10 @@ def parse_project(data: Any, source: str = "project") -> ProjectDoc:
     except ValidationError as err:
         raise ProjectError(format_validation(err, source)) from None
     problems = reference_problems(doc)
+    if not problems:
+        from cadpath.project.estimate import budget_problems
+
+        problems = budget_problems(doc)  # the work it asks for, before any of it is done
     if problems:
         raise ProjectError("\n".join(f"{source}: {p}" for p in problems))
     return doc

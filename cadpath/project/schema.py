@@ -93,6 +93,28 @@ class RobotDoc(_Model):
 
     _rigid = field_validator("base", "tcp")(_check_rigid)
 
+    @field_validator("tcp")
+    @classmethod
+    def _tool_size(cls, tcp: list[list[float]]) -> list[list[float]]:
+        from cadpath import budget
+
+        offset = math.sqrt(sum(tcp[i][3] ** 2 for i in range(3)))
+        if offset > budget.MAX_TCP_OFFSET:
+            raise ValueError(
+                f"the TCP must lie within {budget.MAX_TCP_OFFSET * 1e3:g} mm of the flange, got {offset * 1e3:.6g} mm"
+            )
+        return tcp
+
+    @field_validator("base")
+    @classmethod
+    def _base_in_a_cell(cls, base: list[list[float]]) -> list[list[float]]:
+        from cadpath.budget import MAX_BASE_OFFSET
+
+        offset = math.sqrt(sum(base[i][3] ** 2 for i in range(3)))
+        if offset > MAX_BASE_OFFSET:
+            raise ValueError(f"the base must lie within {MAX_BASE_OFFSET:g} m of the world origin, got {offset:.6g} m")
+        return base
+
 
 class SegmentDoc(_Model):
     """One path segment; see :mod:`cadpath.path.segments`."""
@@ -136,8 +158,19 @@ class SegmentDoc(_Model):
         n = len(self.points)
         edge_fields = [f for f in ("part", "edge", "u_range") if getattr(self, f) is not None]
         if self.kind == "edge":
+            from cadpath import budget
+
             if self.part is None or self.edge is None:
                 raise ValueError("an edge segment needs 'part' (a STEP part of the cell) and 'edge' (its index)")
+            if self.step < budget.MIN_EDGE_STEP:
+                raise ValueError(
+                    f"an edge segment's step must be at least {budget.MIN_EDGE_STEP * 1e3:g} mm, got {self.step!r} m"
+                )
+            if self.tolerance is not None and self.tolerance < budget.MIN_EDGE_TOLERANCE:
+                raise ValueError(
+                    f"an edge segment's tolerance must be at least {budget.MIN_EDGE_TOLERANCE * 1e3:g} mm, "
+                    f"got {self.tolerance!r} m"
+                )
             if n or self.orientations is not None or self.normals is not None:
                 raise ValueError("an edge segment takes its points and orientations from the edge; give none")
             return self
@@ -168,6 +201,28 @@ class PathDoc(_Model):
         default=None,
         description="[s [m], angle [deg]] keys of the tool's turn about its own axis, linear in arc length",
     )
+
+    @field_validator("tool_rotation")
+    @classmethod
+    def _rotation_keys(cls, keys: list[list[float]] | None) -> list[list[float]] | None:
+        """Finite, s from 0 up in strictly increasing order (the export interpolates them so),
+        angles within +-360 degrees."""
+        if keys is None:
+            return None
+        if not keys:
+            raise ValueError("must hold at least one [s, angle] key, or be left out")
+        for i, (s, angle) in enumerate(keys):
+            if not (math.isfinite(s) and math.isfinite(angle)):
+                raise ValueError(f"key {i} must be finite numbers [s m, angle deg], got {[s, angle]!r}")
+            if s < 0:
+                raise ValueError(f"key {i}: s must be at least 0 m, got {s!r}")
+            if abs(angle) > 360.0:
+                raise ValueError(f"key {i}: the angle must be within +-360 deg, got {angle!r}")
+            if i and s <= keys[i - 1][0]:
+                raise ValueError(
+                    f"keys must be in strictly increasing s: key {i} has s {s!r} m after {keys[i - 1][0]!r} m"
+                )
+        return keys
 
 
 class ProjectDoc(_Model):

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cadpath import tolerances as tol
+from cadpath.budget import MAX_CHECK_TARGETS, refuse_over
 from cadpath.checks import FloatArray, as_array
 from cadpath.errors import GeometryError
 from cadpath.path.targets import Targets
@@ -171,6 +172,7 @@ def check_reachability(
     """
     opts = options or ReachOptions()
     poses = targets.poses if isinstance(targets, Targets) else check_poses(targets, "targets")
+    refuse_over("targets to check", len(poses), MAX_CHECK_TARGETS, "check the path in parts, or with a larger step")
     start = None if q_start is None else as_array(q_start, "q_start", (6,))
     mask = allowed_branches(config)
     sol = robot.solve_ik(poses, q6_hint=None if start is None else float(start[5]))

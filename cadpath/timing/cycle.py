@@ -219,9 +219,13 @@ def cycle_time(
         t_in, q_in = _line(robot, poses[0], approach, q_in, **kw)
         t_out, q_out = _line(robot, poses[-1], approach, q_out, **kw)
     if home is not None:
-        home = np.asarray(home, dtype=np.float64)
-        if home.shape != (6,) or not np.all(np.isfinite(home)):
-            raise TimingError(f"home must be 6 joint angles in radians, got {home!r}")
+        from cadpath.errors import GeometryError
+        from cadpath.reach import check_joint_position
+
+        try:
+            home = check_joint_position(robot, home, "home")
+        except GeometryError as err:
+            raise TimingError(str(err)) from None
         parts.append(("joint move to the approach", programmed_joint_move_time(robot, home, q_in, jm, vmax, amax)))
     if approach > 0:
         parts.append(("approach", t_in))

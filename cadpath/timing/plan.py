@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from cadpath.budget import MAX_TIMING_TARGETS, refuse_over
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.timing.limits import default_limits
@@ -169,6 +170,9 @@ def plan_timing(
 
     speed = _check_positive(speed, "speed", "m/s")
     accel = _check_positive(accel, "accel", "m/s^2")
+    if not hasattr(targets, "s") or not hasattr(targets, "__len__"):
+        raise TimingError(f"targets must be a path's Targets (poses with arc lengths), got {type(targets).__name__}")
+    refuse_over("targets to time", len(targets), MAX_TIMING_TARGETS, "time the path with a larger step")
     vel_default, acc_default = default_limits(robot)
     vmax = _limits(joint_velocity_limits, vel_default, "joint_velocity_limits", "rad/s")
     amax = _limits(joint_acceleration_limits, acc_default, "joint_acceleration_limits", "rad/s^2")
