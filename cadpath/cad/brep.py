@@ -29,6 +29,11 @@ EDGE_KINDS = ("line", "circle", "ellipse", "bspline", "other")
 #: Linear deflection of the display mesh [m] and its angular deflection [rad].
 MESH_DEFLECTION = 3e-4
 MESH_ANGLE = 0.15
+#: The display mesh's deflection relative to the part's size (its bounding box's diagonal), when
+#: that is coarser than :data:`MESH_DEFLECTION`: a large part is not tessellated to 0.3 mm.
+RELATIVE_DEFLECTION = 1e-3
+#: The largest part read [m] (its bounding box's diagonal): a robot cell's part.
+MAX_PART_SIZE = 100.0
 
 _READ_LOCK = threading.Lock()  # the reader's unit setting is global to OpenCascade
 
@@ -221,20 +226,40 @@ def _curve_kind(curve: Any) -> str:
     return "bspline" if name in ("GeomAbs_BSplineCurve", "GeomAbs_BezierCurve") else "other"
 
 
-def read_step(path: str | Path, *, name: str | None = None) -> BRepPart:
+def read_step(path: str | Path, *, name: str | None = None, isolated: bool = True) -> BRepPart:
     """Read a STEP file into a :class:`BRepPart` in metres, whatever unit the file is written in.
 
+    With ``isolated`` the file is first read and tessellated in a worker process with a time and
+    memory limit (:mod:`cadpath.isolation`), so a file that crashes OpenCascade's reader or runs
+    away in it is a named error; only a file the worker read is then read here.
+
     Raises:
-        CadError: no such file, not a STEP file, or no shape in it.
+        CadError: no such file, not a regular file, not a STEP file, no shape in it, a part larger
+            than :data:`MAX_PART_SIZE`, more triangles than the cell's limit.
+        IsolationError: the worker crashed or ran past its limits.
     """
+    p = Path(path)
+    if not p.is_file():
+        raise CadError(f"{p}: no such STEP file")
+    if isolated:
+        from cadpath.isolation import run_isolated
+
+        run_isolated(_probe_step, str(p), what=p.name)
+    return _read_step(p, name)
+
+
+def _probe_step(path: str) -> int:
+    """Read and tessellate a STEP file (in a worker process); its triangle count."""
+    return len(_read_step(Path(path), None).mesh.faces)
+
+
+def _read_step(path: Path, name: str | None) -> BRepPart:
     _occ()
     from OCP.IFSelect import IFSelect_ReturnStatus
     from OCP.Interface import Interface_Static
     from OCP.STEPControl import STEPControl_Reader
 
-    p = Path(path)
-    if not p.is_file():
-        raise CadError(f"{p}: no such STEP file")
+    p = path
     with _READ_LOCK:
         reader = STEPControl_Reader()  # (its first construction sets the defaults: set the unit after it)
         previous = Interface_Static.CVal_s("xstep.cascade.unit")
@@ -327,13 +352,33 @@ def part_from_shape(shape: Any, name: str) -> BRepPart:
 
 def _tessellate(shape: Any, face_map: Any) -> tuple[trimesh.Trimesh, Any]:
     """OpenCascade's triangulation of every face, outward-facing, and each triangle's face."""
+    from OCP.Bnd import Bnd_Box
     from OCP.BRep import BRep_Tool
+    from OCP.BRepBndLib import BRepBndLib
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.TopAbs import TopAbs_REVERSED
     from OCP.TopLoc import TopLoc_Location
     from OCP.TopoDS import TopoDS
 
-    BRepMesh_IncrementalMesh(shape, MESH_DEFLECTION, False, MESH_ANGLE, True)
+    from cadpath.cell.meshes import MAX_FACES
+
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box)
+    if box.IsVoid():
+        raise CadError("the shape has no extent")
+    lo, hi = _vec(box.CornerMin()), _vec(box.CornerMax())
+    size = float(np.linalg.norm(hi - lo))
+    if not np.isfinite(size) or size > MAX_PART_SIZE:
+        raise CadError(
+            f"the part is {size:.6g} m across, more than the {MAX_PART_SIZE:g} m a cell's part may be; check its units"
+        )
+    BRepMesh_IncrementalMesh(shape, max(MESH_DEFLECTION, RELATIVE_DEFLECTION * size), False, MESH_ANGLE, True)
+    count = 0
+    for j in range(1, face_map.Extent() + 1):
+        tri = BRep_Tool.Triangulation_s(TopoDS.Face(face_map.FindKey(j)), TopLoc_Location())
+        count += 0 if tri is None else tri.NbTriangles()
+    if count > MAX_FACES:
+        raise CadError(f"{count:,} triangles is more than the limit of {MAX_FACES:,} per cell")
     verts, tris, owner = [], [], []
     offset = 0
     for j in range(1, face_map.Extent() + 1):

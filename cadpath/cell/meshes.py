@@ -39,7 +39,7 @@ def _load_step(path: Path) -> trimesh.Trimesh:
     try:
         return read_step(path).mesh.copy()
     except CadError as err:
-        raise CellError(str(err)) from err
+        raise CellError(f"{path.name}: {err}" if path.name not in str(err) else str(err)) from err
 
 
 #: The most triangles a cell may hold (each part, and all together), checked before a file is expanded.
@@ -103,9 +103,9 @@ def _too_many(name: str, faces: int, limit: int) -> CellError:
     )
 
 
-def _load_trimesh(path: Path, shown_as: Path | None = None) -> trimesh.Trimesh:
+def _load_trimesh(path: Path, shown_as: Path | None = None, max_faces: int | None = None) -> trimesh.Trimesh:
     name = (shown_as or path).name
-    max_faces = MAX_FACES
+    max_faces = MAX_FACES if max_faces is None else max_faces
     try:
         declared = _header_faces(path)
     except (OSError, ValueError) as err:
@@ -128,6 +128,43 @@ def _load_trimesh(path: Path, shown_as: Path | None = None) -> trimesh.Trimesh:
     return loaded
 
 
+def _check_references(path: Path) -> None:
+    """The files a mesh file names (an OBJ's material libraries, a glTF's buffers and images)
+    are opened only when they are regular files inside the mesh's folder."""
+    suffix = path.suffix.lower()
+    names: list[str] = []
+    if suffix == ".obj":
+        with path.open("rb") as f:
+            for line in f:
+                if line.startswith(b"mtllib"):
+                    names += line.decode("utf-8", "replace").split()[1:]
+    elif suffix == ".gltf":
+        import json
+
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as err:
+            raise CellError(f"{path.name}: not a readable glTF file ({err})") from err
+        for key in ("buffers", "images"):
+            for item in data.get(key, []) if isinstance(data, dict) else []:
+                uri = item.get("uri") if isinstance(item, dict) else None
+                if isinstance(uri, str) and not uri.startswith("data:"):
+                    names.append(uri)
+    folder = path.resolve().parent
+    for name in names:
+        target = (path.parent / name).resolve()
+        if folder not in target.parents and target.parent != folder:
+            raise CellError(f"{path.name}: it names {name!r}, outside its folder; only files beside it are read")
+        if target.exists() and not target.is_file():
+            raise CellError(f"{path.name}: it names {name!r}, which is not a regular file (a pipe or a device)")
+
+
+def _mesh_arrays(path: str, max_faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh file's vertices and faces (in a worker process)."""
+    mesh = _load_trimesh(Path(path), max_faces=max_faces)
+    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
+
+
 def load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
     """Load one mesh file as a triangle mesh in metres.
 
@@ -145,12 +182,18 @@ def load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
     scale = unit_scale(units)
     p = Path(path)
     if not p.is_file():
-        raise CellError(f"{p}: no such mesh file")
+        raise CellError(f"{p}: no such mesh file" if not p.exists() else f"{p.name}: not a regular file")
     suffix = p.suffix.lower()
     if suffix in STEP_FORMATS:
         mesh, scale = _load_step(p), 1.0
     elif suffix in MESH_FORMATS:
-        mesh = _load_trimesh(p)
+        from cadpath.isolation import run_isolated
+
+        _check_references(p)
+        # read in a worker process with a time and memory limit: a loader that hangs or crashes
+        # on a hostile file is a named error (cadpath.isolation)
+        vertices, faces = run_isolated(_mesh_arrays, str(p), MAX_FACES, what=p.name)
+        mesh = trimesh.Trimesh(vertices, faces, process=False)
     else:
         raise CellError(f"{p.name}: unknown mesh type {suffix!r}; use one of {', '.join(MESH_FORMATS + STEP_FORMATS)}")
     if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
