@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from cadpath.budget import MAX_CHECK_TARGETS, MAX_SEARCH_STATES, MAX_TIMING_TARGETS
 from cadpath.errors import CadpathError
 from cadpath.options import CONTROLLERS, ROTATIONS, RULE_BASES, SPACINGS, TABLE_UNITS
 
@@ -34,6 +35,15 @@ def _open(project_path: str) -> Any:
 
     _progress(f"opening {project_path}")
     return Project.open(project_path)
+
+
+def _refuse_large(project: Any, name: str, what: str, limit: int, per_target: float = 1.0) -> None:
+    """Refuse a command on a path whose estimated targets (times ``per_target``) pass ``limit``,
+    before the path is discretized (:mod:`cadpath.budget`)."""
+    from cadpath.budget import refuse_over
+    from cadpath.project.estimate import path_targets
+
+    refuse_over(what, path_targets(project.path_doc(name)) * per_target, limit, "use a larger step")
 
 
 def _cmd_discretize(args: argparse.Namespace) -> int:
@@ -67,6 +77,8 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     _progress(f"loading the cell ({len(project.doc.cell)} parts) and the {robot.name.upper()} collision model")
     checker = CollisionChecker(robot, project.cell().world_meshes()) if not args.no_collisions else None
     names = [args.path] if args.path else [p.name for p in project.doc.paths]
+    for name in names:
+        _refuse_large(project, name, f"targets of path {name!r} to check", MAX_CHECK_TARGETS)
     failed = False
     for name in names:
         targets = project.targets(name)
@@ -93,6 +105,7 @@ def _cmd_time(args: argparse.Namespace) -> int:
     if name is None:
         print("this project has no paths")
         return 0
+    _refuse_large(project, name, "targets to time", MAX_TIMING_TARGETS)
     targets = project.targets(name)
     speed, accel = args.speed_mm_s / 1e3, args.accel_mm_s2 / 1e3
     checker = CollisionChecker(robot, project.cell().world_meshes()) if project.doc.cell else None
@@ -150,6 +163,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
         force=args.force,
         timed_speeds=args.timed_speeds,
     )
+    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    if name is not None:
+        limit = MAX_TIMING_TARGETS if args.timed_speeds else MAX_CHECK_TARGETS
+        _refuse_large(project, name, "targets to export", limit)
     _progress(f"checking the path with approach and retract on the {project.doc.robot.model.upper()}")
     result = export_path(project, options)
     for line in result.messages():
@@ -191,6 +208,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
             f"--rotation must be RANGE:STEP with a range of 0 to 180 deg and a step of 0.5 to 90 deg, got {args.rotation!r}"
         )
     project.path_doc(name)  # a path of this project (named in the error otherwise)
+    angles = int(2 * range_deg // step_deg) + 1
+    _refuse_large(project, name, "states of the rotation search (targets x angles x 8)", MAX_SEARCH_STATES, 8 * angles)
     robot = project.robot()
     checker = CollisionChecker(robot, project.cell().world_meshes())
     doc = project.doc.model_copy(deep=True)
@@ -246,6 +265,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
     if name is None:
         raise CadpathError("the project has no paths to simulate")
+    _refuse_large(project, name, "targets to simulate along", MAX_TIMING_TARGETS)
     targets = project.targets(name)
     settings = ContactSettings(
         force_setpoint=args.force,

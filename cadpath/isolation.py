@@ -21,11 +21,13 @@ from cadpath.errors import CadpathError
 #: The longest a foreign reader may take [s].
 READ_SECONDS = float(os.environ.get("CADPATH_READ_SECONDS", "10"))
 #: The most address space a foreign reader may use [MB].
-READ_MEMORY_MB = int(os.environ.get("CADPATH_READ_MEMORY_MB", "4096"))
+READ_MEMORY_MB = int(os.environ.get("CADPATH_READ_MEMORY_MB", "2048"))
 
 _CONTEXT: Any = None
 _LOCK = threading.Lock()
 _STARTING = threading.local()
+#: The peak resident memory of the last worker that answered [MB] (None: it crashed or was stopped).
+last_peak_mb: float | None = None
 
 
 class IsolationError(CadpathError, ValueError):
@@ -69,10 +71,11 @@ def _child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...], memory_mb: 
         result = (False, err)
     except Exception as err:  # a foreign library's own error: named, with its type
         result = (False, f"{type(err).__name__}: {err}")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     try:
-        conn.send(result)
+        conn.send((*result, peak))
     except MemoryError:
-        conn.send((False, f"its result needs more than the reader's {memory_mb:,} MB of memory"))
+        conn.send((False, f"its result needs more than the reader's {memory_mb:,} MB of memory", peak))
     conn.close()
 
 
@@ -90,6 +93,8 @@ def run_isolated(
             killed), or ran out of ``memory_mb``; ``what`` starts the message.
         CadpathError: the one ``fn`` raised.
     """
+    global last_peak_mb
+    last_peak_mb = None
     seconds = READ_SECONDS if seconds is None else float(seconds)
     memory_mb = READ_MEMORY_MB if memory_mb is None else int(memory_mb)
     ctx = _context()
@@ -110,7 +115,7 @@ def run_isolated(
                 "(CADPATH_READ_SECONDS raises the limit)"
             )
         try:
-            ok, value = receive.recv()
+            ok, value, last_peak_mb = receive.recv()
         except EOFError:
             proc.join()
             code = proc.exitcode

@@ -34,6 +34,8 @@ MESH_ANGLE = 0.15
 RELATIVE_DEFLECTION = 1e-3
 #: The largest part read [m] (its bounding box's diagonal): a robot cell's part.
 MAX_PART_SIZE = 100.0
+#: The farthest a part's geometry may lie from its own origin [m].
+MAX_PART_OFFSET = 1000.0
 
 _READ_LOCK = threading.Lock()  # the reader's unit setting is global to OpenCascade
 
@@ -368,6 +370,11 @@ def _tessellate(shape: Any, face_map: Any) -> tuple[trimesh.Trimesh, Any]:
         raise CadError("the shape has no extent")
     lo, hi = _vec(box.CornerMin()), _vec(box.CornerMax())
     size = float(np.linalg.norm(hi - lo))
+    far = float(np.max(np.abs(np.concatenate([lo, hi]))))
+    if not np.isfinite(far) or far > MAX_PART_OFFSET:
+        raise CadError(
+            f"the part reaches {far:.6g} m from its origin, more than {MAX_PART_OFFSET:g} m; check its units"
+        )
     if not np.isfinite(size) or size > MAX_PART_SIZE:
         raise CadError(
             f"the part is {size:.6g} m across, more than the {MAX_PART_SIZE:g} m a cell's part may be; check its units"

@@ -112,6 +112,8 @@ def _load_trimesh(path: Path, shown_as: Path | None = None, max_faces: int | Non
         raise CellError(f"{name}: cannot be read ({err})") from err
     if declared is not None and declared > max_faces:
         raise _too_many(name, declared, max_faces)
+    if declared is None and path.suffix.lower() == ".off":
+        raise CellError(f"{name}: an OFF file's vertex and face counts must follow its OFF line (not found there)")
     try:
         if path.suffix.lower() in (".glb", ".gltf"):
             scene = trimesh.load(str(path), force="scene", process=False)
