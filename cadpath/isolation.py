@@ -53,7 +53,7 @@ def _context() -> Any:
                     data.pop("init_main_from_name", None)
                 return data
 
-            spawn.get_preparation_data = preparation  # type: ignore[assignment]
+            spawn.get_preparation_data = preparation
             _CONTEXT = ctx
         return _CONTEXT
 
