@@ -40,6 +40,10 @@ _LAZY = {
     "check_reachability": "cadpath.reach",
     "ReachReport": "cadpath.reach",
     "ReachOptions": "cadpath.reach",
+    "optimize_tool_rotation": "cadpath.optimize",
+    "optimize_base": "cadpath.optimize",
+    "plan_timing": "cadpath.timing",
+    "cycle_time": "cadpath.timing",
 }
 
 

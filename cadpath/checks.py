@@ -20,8 +20,19 @@ FloatArray = NDArray[np.float64]
 
 
 def _show(value: Any) -> str:
-    text = np.array2string(np.asarray(value), precision=6, threshold=12) if _is_arraylike(value) else repr(value)
+    try:
+        text = np.array2string(np.asarray(value), precision=6, threshold=12) if _is_arraylike(value) else repr(value)
+    except (TypeError, ValueError):  # a ragged list
+        text = repr(value)
     return text if len(text) < 200 else text[:197] + "..."
+
+
+def check_finite_result(value: Any, name: str) -> Any:
+    """``value`` when every number in it is finite; else a :class:`GeometryError`: the inputs were
+    finite but too large for the result (an overflow), which is never returned as NaN or inf."""
+    if not np.all(np.isfinite(np.asarray(value, dtype=np.float64))):
+        raise GeometryError(f"{name}: the inputs are too large for a finite result (overflow); use metres")
+    return value
 
 
 def _is_arraylike(value: Any) -> bool:
@@ -32,7 +43,7 @@ def as_array(value: Any, name: str, shape: tuple[int | None, ...]) -> FloatArray
     """Return ``value`` as a finite float64 array of ``shape`` (``None`` matches any length)."""
     try:
         arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, OverflowError) as err:
         raise GeometryError(f"{name} must be numeric with shape {_shape_text(shape)}, got {_show(value)}") from err
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
         raise GeometryError(f"{name} must have shape {_shape_text(shape)}, got shape {arr.shape}")
@@ -50,12 +61,21 @@ def as_point(value: Any, name: str) -> FloatArray:
     return as_array(value, name, (3,))
 
 
+def to_float_array(value: Any, name: str, what: str = "numbers") -> FloatArray:
+    """``value`` as a float64 array, or a :class:`GeometryError` naming it (ragged lists, strings,
+    objects and numbers too large for a float are refused)."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as err:
+        raise GeometryError(f"{name} must be {what}, got {_show(value)}") from err
+
+
 def as_points(value: Any, name: str) -> FloatArray:
     """Finite points, shape (N, 3) [m]; a single (3,) point becomes (1, 3)."""
-    arr = np.asarray(value, dtype=np.float64) if _is_arraylike(value) else value
-    if isinstance(arr, np.ndarray) and arr.ndim == 1:
+    arr = to_float_array(value, name, "points, shape (N, 3) [m]")
+    if arr.ndim == 1:
         return as_array(arr, name, (3,))[None, :]
-    return as_array(value, name, (None, 3))
+    return as_array(arr, name, (None, 3))
 
 
 def as_unit_vector(value: Any, name: str) -> FloatArray:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from cadpath.budget import MAX_SEARCH_STATES, refuse_over
 from cadpath.checks import FloatArray
 from cadpath.errors import GeometryError
-from cadpath.path.targets import Targets
+from cadpath.path.targets import Targets, as_targets
 from cadpath.reach.check import check_reachability
 from cadpath.reach.report import ReachOptions
 
@@ -139,6 +139,7 @@ def optimize_tool_rotation(
         raise GeometryError(f"range_deg must be between 0 and 180 degrees, got {range_deg!r}")
     if not (0.5 <= step_deg <= 90.0):
         raise GeometryError(f"step_deg must be between 0.5 and 90 degrees, got {step_deg!r}")
+    targets = as_targets(targets)
     opts = options or ReachOptions()
     w = weights or RotationWeights()
     n = len(targets)

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from cadpath.checks import FloatArray, as_point, as_points
+from cadpath.checks import FloatArray, as_array, as_point, as_points, check_finite_result
+from cadpath.errors import GeometryError
 from cadpath.path.circle import circle_from_points
 
 
@@ -37,7 +38,10 @@ class DeviationProfile:
 def radial_deviation(points: Any, centre: Any, radius: float) -> FloatArray:
     """Signed radial distance of points from a circle (sphere) [m]: ``|P - P0| - r``, shape (N,)."""
     pts, c = as_points(points, "points"), as_point(centre, "centre")
-    return np.linalg.norm(pts - c, axis=1) - float(radius)
+    r = as_array(radius, "radius", ())
+    if r < 0:
+        raise GeometryError(f"radius must be a finite number of metres >= 0, got {radius!r}")
+    return check_finite_result(np.linalg.norm(pts - c, axis=1) - float(r), "radial_deviation")
 
 
 def circle_deviation(points: Any, p1: Any, p2: Any, p3: Any, s: Any = None) -> DeviationProfile:
@@ -57,9 +61,13 @@ def circle_deviation(points: Any, p1: Any, p2: Any, p3: Any, s: Any = None) -> D
     if s is None:
         s_arr = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     else:
-        s_arr = np.asarray(s, dtype=np.float64) - float(np.asarray(s)[0])
+        s_arr = as_array(s, "s", (len(pts),))
+        s_arr = s_arr - s_arr[0]
+    if len(pts) < 2 or not s_arr[-1] > 0 or np.any(np.diff(s_arr) < 0):
+        raise GeometryError("circle_deviation needs at least two points along a section of positive, rising length s")
     err = radial_deviation(pts, circle.centre, circle.radius)
-    return DeviationProfile(100.0 * s_arr / s_arr[-1], 100.0 * err / circle.radius, circle.radius)
+    percent = check_finite_result(100.0 * err / circle.radius, "circle_deviation")
+    return DeviationProfile(100.0 * s_arr / s_arr[-1], percent, circle.radius)
 
 
 def segment_deviation(segment: Any, points: Any) -> FloatArray | None:

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from cadpath import tolerances as tol
-from cadpath.checks import FloatArray, _show, as_array, as_point, distinct
+from cadpath.checks import FloatArray, _show, as_array, as_point, check_finite_result, distinct, to_float_array
 from cadpath.errors import GeometryError
 
 
@@ -37,6 +37,7 @@ def frame_from_points(a: Any, b: Any, c: Any) -> FloatArray:
     ab, ac = pb - pa, pc - pa
     e = np.cross(ab, ac)
     e_len = float(np.linalg.norm(e))
+    check_finite_result([ab_len, ac_len, e_len], "frame_from_points")
     if e_len <= tol.COLLINEAR * ab_len * ac_len:
         raise GeometryError(
             f"C {_show(pc)} lies on the x axis through A {_show(pa)} and B {_show(pb)}; "
@@ -51,7 +52,9 @@ def frame_from_points(a: Any, b: Any, c: Any) -> FloatArray:
 
 
 def _as_poses(value: Any, name: str) -> tuple[FloatArray, bool]:
-    arr = np.asarray(value, dtype=np.float64) if isinstance(value, (list, tuple, np.ndarray)) else value
+    arr = (
+        to_float_array(value, name, "poses, shape (N, 4, 4)") if isinstance(value, (list, tuple, np.ndarray)) else value
+    )
     single = isinstance(arr, np.ndarray) and arr.ndim == 2
     poses = as_array(arr, name, (4, 4)) if single else as_array(arr, name, (None, 4, 4))
     return (poses[None] if single else poses), single
@@ -102,8 +105,8 @@ def transform_points(pose: Any, points: Any) -> FloatArray:
         ``p_a`` with the shape of ``points`` [m].
     """
     t = as_array(pose, "pose", (4, 4))
-    pts = np.asarray(points, dtype=np.float64)
+    pts = to_float_array(points, "points", "points, shape (N, 3) [m]")
     single = pts.ndim == 1
     p = as_array(pts[None] if single else pts, "points", (None, 3))
-    out = p @ t[:3, :3].T + t[:3, 3]
+    out = check_finite_result(p @ t[:3, :3].T + t[:3, 3], "transform_points")
     return out[0] if single else out

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from cadpath import tolerances as tol
-from cadpath.checks import FloatArray, _show, as_array
+from cadpath.checks import FloatArray, _show, as_array, to_float_array
 from cadpath.errors import GeometryError
 
 _SMALL_ANGLE = 1e-6
@@ -29,7 +29,11 @@ _SMALL_ANGLE = 1e-6
 
 def as_quaternions(value: Any, name: str) -> FloatArray:
     """Unit ``wxyz`` quaternions, shape (N, 4) (a single (4,) becomes (1, 4)), renormalised."""
-    arr = np.asarray(value, dtype=np.float64) if isinstance(value, (list, tuple, np.ndarray)) else value
+    arr = (
+        to_float_array(value, name, "unit quaternions (w, x, y, z)")
+        if isinstance(value, (list, tuple, np.ndarray))
+        else value
+    )
     q = (
         as_array(arr, name, (4,))[None]
         if isinstance(arr, np.ndarray) and arr.ndim == 1
@@ -57,7 +61,7 @@ def slerp(q0: Any, q1: Any, fractions: Any) -> FloatArray:
         Interpolated unit quaternions, ``wxyz``, shape (N, 4).
     """
     a, b = as_quaternions(q0, "q0"), as_quaternions(q1, "q1")
-    t = as_array(np.atleast_1d(np.asarray(fractions, dtype=np.float64)), "fractions", (None,))
+    t = as_array(np.atleast_1d(to_float_array(fractions, "fractions", "numbers from 0 to 1")), "fractions", (None,))
     if t.size and (t.min() < 0.0 or t.max() > 1.0):
         raise GeometryError(f"fractions must lie in [0, 1], got values from {t.min():.9g} to {t.max():.9g}")
     return slerp_unchecked(a, b, t)

@@ -76,7 +76,7 @@ class Segment:
     n_points: ClassVar[tuple[int, ...]] = ()
 
     def __post_init__(self) -> None:
-        k = len(np.asarray(self.points, dtype=object)) if isinstance(self.points, (list, tuple, np.ndarray)) else -1
+        k = len(self.points) if isinstance(self.points, (list, tuple, np.ndarray)) else -1
         if k not in self.n_points:
             allowed = " or ".join(str(n) for n in self.n_points)
             raise GeometryError(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,6 +69,20 @@ class Targets:
     def steps(self) -> FloatArray:
         """Straight-line distance between consecutive targets, shape (N - 1,) [m]."""
         return np.linalg.norm(np.diff(self.positions, axis=0), axis=1)
+
+
+def as_targets(value: Any, name: str = "targets") -> Targets:
+    """``value`` as :class:`Targets`: a Targets as it is, or plain tool poses ``T_world_tool``
+    (N, 4, 4) [m] with their arc length taken along the straight moves between them."""
+    if isinstance(value, Targets):
+        return value
+    from cadpath.path.frames import _as_poses, check_rigid
+
+    poses, _ = _as_poses(value, name)
+    check_rigid(poses, name)
+    steps = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    return Targets(_readonly(poses.copy()), _readonly(s), _readonly(np.zeros(len(poses), dtype=np.int64)))
 
 
 def orient(quaternions: FloatArray, key_s: FloatArray, s: FloatArray) -> FloatArray:

@@ -16,7 +16,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from cadpath import tolerances as tol
-from cadpath.checks import FloatArray, as_array
+from cadpath.checks import FloatArray, as_array, to_float_array
 from cadpath.errors import GeometryError
 from cadpath.path.frames import check_rigid, invert_pose
 from cadpath.robot import ur_ik
@@ -47,7 +47,9 @@ _DH_BASE_LINK = invert_pose(T_BASE_LINK_CONTROLLER)
 
 def check_poses(value: Any, name: str = "poses") -> FloatArray:
     """Rigid homogeneous poses, shape (N, 4, 4) (a single (4, 4) becomes (1, 4, 4))."""
-    arr = np.asarray(value, dtype=np.float64) if isinstance(value, (list, tuple, np.ndarray)) else value
+    arr = (
+        to_float_array(value, name, "poses, shape (N, 4, 4)") if isinstance(value, (list, tuple, np.ndarray)) else value
+    )
     single = isinstance(arr, np.ndarray) and arr.ndim == 2
     poses = as_array(arr, name, (4, 4))[None] if single else as_array(arr, name, (None, 4, 4))
     check_rigid(poses, name)
@@ -111,7 +113,7 @@ class Robot:
     # -- forward kinematics --------------------------------------------------------------------
 
     def _check_q(self, q: Any) -> FloatArray:
-        arr = np.asarray(q, dtype=np.float64)
+        arr = to_float_array(q, "q", f"joint angles, shape (N, {self.model.nq}) [rad]")
         return as_array(arr[None] if arr.ndim == 1 else arr, "q", (None, self.model.nq))
 
     def flange_in_base(self, q: Any) -> FloatArray:

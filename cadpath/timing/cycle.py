@@ -190,8 +190,19 @@ def cycle_time(
             fastest joint moves the arm can make.
         Others: as for :func:`cadpath.timing.plan.plan_timing`.
     """
-    if not (np.isfinite(approach) and 0.0 <= approach <= 1.0):
-        raise TimingError(f"approach must be between 0 and 1000 mm, got {approach * 1e3!r} mm")
+    from cadpath.errors import GeometryError
+    from cadpath.path.targets import as_targets
+
+    try:
+        targets = as_targets(targets)
+    except GeometryError as err:
+        raise TimingError(str(err)) from None
+    if (
+        isinstance(approach, bool)
+        or not isinstance(approach, (int, float, np.floating))
+        or not (np.isfinite(approach) and 0.0 <= approach <= 1.0)
+    ):
+        raise TimingError(f"approach must be a number of metres from 0 to 1 (1000 mm), got {approach!r}")
     path = plan_timing(
         robot,
         targets,

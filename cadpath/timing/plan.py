@@ -170,8 +170,13 @@ def plan_timing(
 
     speed = _check_positive(speed, "speed", "m/s")
     accel = _check_positive(accel, "accel", "m/s^2")
-    if not hasattr(targets, "s") or not hasattr(targets, "__len__"):
-        raise TimingError(f"targets must be a path's Targets (poses with arc lengths), got {type(targets).__name__}")
+    from cadpath.errors import GeometryError
+    from cadpath.path.targets import as_targets
+
+    try:
+        targets = as_targets(targets)
+    except GeometryError as err:
+        raise TimingError(str(err)) from None
     refuse_over("targets to time", len(targets), MAX_TIMING_TARGETS, "time the path with a larger step")
     vel_default, acc_default = default_limits(robot)
     vmax = _limits(joint_velocity_limits, vel_default, "joint_velocity_limits", "rad/s")
