@@ -43,10 +43,13 @@ class AccessPolicy:
         """``(reason to refuse or None, token given in the URL)`` for one request."""
         host = headers.get("Host", "")
         name, _, host_port = host.rpartition(":") if not host.endswith("]") else (host, "", "")
-        if name.lower() not in self.host_names or host_port != str(port):
+        wildcard = self.token is not None and ("0.0.0.0" in self.host_names or "[::]" in self.host_names)
+        # bound to every address, the studio is reached by whatever name the other machine uses
+        # for this one; the token, which a rebinding page cannot know, then guards it
+        if (not wildcard and name.lower() not in self.host_names) or host_port != str(port):
             return f"Host {host!r} is not this studio", False
         origin = headers.get("Origin")
-        served = {f"http://{n}:{port}" for n in self.host_names}
+        served = {f"http://{n}:{port}" for n in self.host_names} | ({f"http://{host}"} if wildcard else set())
         if origin is not None and origin not in served and origin not in self.allowed_origins:
             return f"Origin {origin!r} may not use this studio", False
         if self.token is None:
@@ -110,7 +113,8 @@ def serve_guarded(policy: AccessPolicy) -> Any:
 def policy_for(host: str, allow_origins: Iterable[str] = ()) -> AccessPolicy:
     """The policy for a bind address: loopback needs no token; any other address does."""
     loopback = host in ("127.0.0.1", "localhost", "::1")
-    names = LOOPBACK_NAMES if loopback else (*LOOPBACK_NAMES, host.lower())
+    bound = f"[{host}]" if ":" in host else host.lower()
+    names = LOOPBACK_NAMES if loopback else (*LOOPBACK_NAMES, bound)
     return AccessPolicy(tuple(allow_origins), None if loopback else secrets.token_urlsafe(24), names)
 
 
@@ -136,3 +140,25 @@ def limit_uploads(server: Any, max_bytes: int, on_refused: Callable[[Any, str], 
         original(client_id, message)
 
     handlers[handlers.index(original)] = start
+
+    # while it streams, an upload may not send more than it announced (nor than the limit): its
+    # parts are dropped, and its buffer freed, at the first part past that
+    part_handlers = gui._websock_interface._incoming_handlers[_messages.FileTransferPart]
+    original_part = gui._handle_file_transfer_part
+
+    def part(client_id: Any, message: Any) -> None:
+        states = gui._current_file_upload_states
+        state = states.get(message.transfer_uuid)
+        if state is not None:
+            allowed = min(int(state["total_bytes"]), max_bytes)
+            if state["transferred_bytes"] + len(message.content) > allowed:
+                states.pop(message.transfer_uuid, None)
+                on_refused(
+                    client_id,
+                    f"{state.get('filename', 'the upload')}: it sent more than the {allowed:,} bytes it announced; "
+                    "it was dropped",
+                )
+                return
+        original_part(client_id, message)
+
+    part_handlers[part_handlers.index(original_part)] = part

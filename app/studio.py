@@ -148,6 +148,21 @@ class Studio:
 
         return wrapper
 
+    def unlocked(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        """``fn`` as a callback that takes the state's lock itself, only where it changes the
+        document (long reads run without it); errors reported, never raised."""
+
+        @wraps(fn)
+        def wrapper(event: Any = None, *args: Any) -> Any:
+            client = getattr(event, "client", None)
+            try:
+                return fn(event, *args)
+            except Exception as err:  # keep the studio alive; the document is untouched
+                self.report(err, client)
+            return None
+
+        return wrapper
+
     def set_status(self, text: str) -> None:
         self.status_text = text
         self.status.content = f"**Status:** {text}"

@@ -175,6 +175,16 @@ def test_a_token_is_needed_off_loopback():
     assert policy.check({**good, "Cookie": f"cadpath_token={policy.token}"}, "/", port) == (None, False)
     assert policy.check({**good, "Cookie": "cadpath_token=wrong"}, "/", port)[0] is not None
     assert policy_for("127.0.0.1").token is None
+    # bound to every address: another machine reaches it by this machine's name or address, with
+    # the token; its page's own origin may use it, no other
+    remote = {"Host": f"192.0.2.7:{port}", "Origin": f"http://192.0.2.7:{port}"}
+    assert policy.check(remote, f"/?token={policy.token}", port) == (None, True)
+    assert policy.check(remote, "/", port)[0] == "the access token is missing or wrong; open the URL printed at start"
+    evil = {**remote, "Origin": "http://evil.example"}
+    assert "may not use this studio" in str(policy.check(evil, f"/?token={policy.token}", port)[0])
+    assert "is not this studio" in str(policy.check({"Host": "192.0.2.7:1"}, f"/?token={policy.token}", port)[0])
+    named = policy_for("10.1.2.3")  # bound to one address: only that name (and loopback)
+    assert "is not this studio" in str(named.check({"Host": f"other:{port}"}, f"/?token={named.token}", port)[0])
 
 
 def test_an_oversized_upload_is_refused_when_announced(studio):
@@ -201,4 +211,34 @@ def test_an_oversized_upload_is_refused_when_announced(studio):
     c.ws.send(msgspec.msgpack.encode(part))
     wait_for(lambda: "over the upload limit" in studio.status_text, what="the refusal")
     assert studio.server.gui._current_file_upload_states == {}  # nothing buffered
+    c.close()
+
+
+def test_an_upload_sending_more_than_it_announced_is_dropped_while_it_streams(studio):
+    port = studio.server.get_port()
+    c = Client(port)
+    wait_for(lambda: len(studio.server.get_clients()) == 1, what="the client to be counted")
+    uuid = studio.files.upload_mesh._impl.uuid
+    start = {
+        "type": "FileTransferStartUpload",
+        "source_component_uuid": uuid,
+        "transfer_uuid": "t2",
+        "filename": "liar.stl",
+        "mime_type": "model/stl",
+        "part_count": 100,
+        "size_bytes": 1000,
+    }
+    c.ws.send(msgspec.msgpack.encode(start))
+    for i in range(20):  # 20 MB announced as 1,000 bytes
+        part = {
+            "type": "FileTransferPart",
+            "source_component_uuid": uuid,
+            "transfer_uuid": "t2",
+            "part_index": i,
+            "content": b"x" * (1024 * 1024),
+        }
+        c.ws.send(msgspec.msgpack.encode(part))
+    wait_for(lambda: "sent more than the 1,000 bytes it announced" in studio.status_text, what="the refusal")
+    wait_for(lambda: studio.server.gui._current_file_upload_states == {}, what="nothing buffered")
+    assert "liar" not in {p.name for p in studio.state.doc.cell}
     c.close()

@@ -211,3 +211,40 @@ def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(browser, tmp
         pg.context.close()
     finally:
         s.server.stop()
+
+
+def test_another_tab_is_answered_while_a_large_mesh_is_read(page, studio, tmp_path):
+    """A 16 MB mesh is uploaded in the browser; meanwhile another client (viser's own protocol,
+    so that its figures are the server's, not a software-rendering browser's) makes edits, each
+    answered while the file is read off the document's lock in an isolated worker."""
+    import time
+
+    from .test_concurrency import Client
+
+    sphere = trimesh.creation.icosphere(subdivisions=7, radius=50.0)  # 327,680 triangles, in mm
+    sphere.apply_translation([700.0, 350.0, 60.0])
+    big = tmp_path / "big_sphere.stl"
+    sphere.export(big)
+    other = Client(studio.server.get_port())
+    wait_for(lambda: len(studio.server.get_clients()) >= 2, what="the other client")
+    page.get_by_role("tab", name="File").click()
+    choose(page, "Mesh units", "mm")
+    page.locator("input[type=file]").nth(1).set_input_files(str(big))
+    wait_for(lambda: "reading big_sphere.stl" in studio.status_text, what="the upload to arrive and be read")
+    latencies = []
+    before = len(studio.state.doc.paths)
+    while "big_sphere" not in {c.name for c in studio.state.doc.cell} and len(latencies) < 500:
+        paths = len(studio.state.doc.paths)
+        start = time.monotonic()
+        other.update(studio.station.new_path, True)  # an edit from the other tab: a new path
+        wait_for(lambda paths=paths: len(studio.state.doc.paths) > paths, what="the other tab's edit")
+        latencies.append(time.monotonic() - start)
+    wait_for(lambda: "big_sphere" in {c.name for c in studio.state.doc.cell}, what="the part")
+    assert len(studio.state.doc.paths) == before + len(latencies)  # every edit made meanwhile is kept
+    other.close()
+    assert len(latencies) >= 3, "the mesh was read before the other tab could ask much"
+    print(
+        f"\n  other tab while a 16 MB mesh is read: {len(latencies)} edits answered, "
+        f"median {np.median(latencies) * 1e3:.0f} ms, largest {max(latencies) * 1e3:.0f} ms"
+    )
+    assert np.median(latencies) < 0.5  # the goal; a blocked studio answers after the whole read

@@ -43,9 +43,10 @@ class FilesPanel(Panel):
         self.upload_mesh = gui.add_upload_button("Add mesh to cell", mime_type="*/*")
 
         @self.upload_mesh.on_upload
-        @g
+        @self.studio.unlocked  # the file is read off the lock: the other tabs are answered meanwhile
         def _(event: Any) -> None:
             up = self.upload_mesh.value
+            self.studio.set_status(f"reading {up.name} ({len(up.content) / 1e6:.1f} MB)")
             part, warning = state.add_mesh(up.name, up.content, self.mesh_units.value)
             self.studio.set_status(
                 f"added {up.name} to the cell as {part!r}" + (f"; warning: {warning}" if warning else "")

@@ -148,11 +148,57 @@ class DocumentState:
             raise StudioError("\n".join(problems))
         return doc
 
-    def commit(self, new_doc: ProjectDoc, label: str = "edit", *, select: str | None = None) -> None:
+    def prepare(self, new_doc: ProjectDoc) -> tuple[Project, ProjectDoc, Project, Any]:
+        """The long part of a commit, without holding the lock: check ``new_doc`` and derive its
+        paths (the cell, its ray engine and surface normals included). Pass the result to
+        :meth:`commit` as ``prepared``; if the document changed meanwhile, commit derives again."""
+        with self.lock:
+            base = self.project
+        checked = self._checked(new_doc)
+        candidate = base.derive(checked)
+        for p in checked.paths:
+            if p.segments:
+                candidate.targets(p.name)
+        return base, checked, candidate, self._prepare_more(candidate)
+
+    def commit_off_lock(self, change: Callable[[ProjectDoc], ProjectDoc], label: str, *, tries: int = 3) -> None:
+        """Commit ``change(current document)`` with the long part (:meth:`prepare`) off the lock:
+        other tabs are answered meanwhile. An edit committed by someone else in between is kept:
+        the change is applied again to the newer document (and prepared again, ``tries`` times,
+        then under the lock)."""
+        for _ in range(tries):
+            with self.lock:
+                base = self.edit()
+            doc = change(base)
+            prepared = self.prepare(doc)
+            with self.lock:
+                if prepared[0] is self.project:
+                    self.commit(doc, label, prepared=prepared)
+                    return
+        with self.lock:
+            self.commit(change(self.edit()), label)
+
+    def _prepare_more(self, candidate: Project) -> Any:
+        """Hook: more of a candidate's results to build off the lock (the collision model)."""
+        return None
+
+    def _adopt_more(self, extra: Any) -> None:
+        """Hook: take what :meth:`_prepare_more` built, once the candidate is the document."""
+
+    def commit(
+        self,
+        new_doc: ProjectDoc,
+        label: str = "edit",
+        *,
+        select: str | None = None,
+        prepared: tuple[Project, ProjectDoc, Project, Any] | None = None,
+    ) -> None:
         """Replace the document after checking that every path still discretizes and autosaving it.
 
         All or nothing: a document that does not validate, or that cannot be autosaved, is not
         applied and the error says why. ``label`` says what the edit did ("Undo: base x").
+        ``prepared`` is :meth:`prepare`'s result for ``new_doc``, used while the document it was
+        prepared from is still the current one.
         """
         with self.lock:
             if self.offered_recovery is not None:
@@ -160,9 +206,13 @@ class DocumentState:
                     f"unsaved work from {self.recovery_time()} was found: restore or discard it first "
                     "(File tab), so that it is not overwritten"
                 )
-            checked = self._checked(new_doc)
-            # the loaded cell and the paths whose documents did not change are reused
-            candidate = self.project.derive(checked)
+            adopt = prepared is not None and prepared[0] is self.project
+            if prepared is not None and adopt:
+                checked, candidate = prepared[1], prepared[2]
+            else:
+                checked = self._checked(new_doc)
+                # the loaded cell and the paths whose documents did not change are reused
+                candidate = self.project.derive(checked)
             for p in checked.paths:
                 if p.segments:
                     self._derive_in(candidate, p)
@@ -183,6 +233,8 @@ class DocumentState:
             self._last_merge = None if key is None else (key, now)
             self.future.clear()
             self.project = candidate
+            if prepared is not None and adopt:
+                self._adopt_more(prepared[3])
             if select is not None:
                 self.selected_path = select
             self._keep_selection()

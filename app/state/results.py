@@ -97,6 +97,17 @@ class Results(DocumentState):
         self._derived.put(key, result)
         return result
 
+    def _prepare_more(self, candidate: Project) -> Any:
+        from cadpath.reach import CollisionChecker
+
+        robot = candidate.robot()
+        key = candidate.doc.robot.model_dump_json() + self._cell_key(candidate)
+        return (key, robot, CollisionChecker(robot, candidate.cell().world_meshes()))
+
+    def _adopt_more(self, extra: Any) -> None:
+        if extra is not None:
+            self._robot = extra
+
     def robot(self) -> tuple[Any, Any]:
         """The placed robot and its collision checker for the cell (cached on robot and cell)."""
         from cadpath.reach import CollisionChecker

@@ -14,6 +14,7 @@ import numpy as np
 from app.state.document import DocumentState, StudioError
 from app.state.picking import _free_name
 from cadpath.cell import MESH_FORMATS, CellError, load_mesh
+from cadpath.cell.meshes import STEP_FORMATS
 from cadpath.errors import CadpathError
 from cadpath.options import MODELS, ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES, UNITS
 from cadpath.project import ProjectDoc
@@ -57,6 +58,8 @@ class Station(DocumentState):
         def derived(self, name: str) -> Any: ...
 
     def _init_station(self) -> None:
+        self._reading: set[str] = set()
+        """Parts whose uploaded files are being read (their names are taken)."""
         self.step = 0.005
         self.spacing = "paper"
         self.orientation = "slerp"
@@ -281,42 +284,56 @@ class Station(DocumentState):
     def add_mesh(self, filename: str, content: bytes, units: str = "m") -> tuple[str, str]:
         """Add an uploaded mesh file to the cell (saved into the project's meshes folder).
 
+        The file is written and read (in an isolated worker, :mod:`cadpath.isolation`) without
+        holding the state's lock, so other tabs are answered meanwhile; only the commit holds it.
         Returns the part's name and a warning when its size suggests other units (or "")."""
         units = _choice("units", units, UNITS)
         name = FilePath(filename).name
         suffix = FilePath(name).suffix.lower()
-        if suffix not in MESH_FORMATS:
-            raise StudioError(f"{name}: uploads must be one of {', '.join(MESH_FORMATS)}")
+        if suffix not in MESH_FORMATS + STEP_FORMATS:
+            raise StudioError(f"{name}: uploads must be one of {', '.join(MESH_FORMATS + STEP_FORMATS)}")
         if len(content) > MAX_UPLOAD:
             raise StudioError(
                 f"{name}: {len(content) / 1e6:.1f} MB is over the upload limit of {MAX_UPLOAD / 1e6:.0f} MB"
             )
         if not content:
             raise StudioError(f"{name}: the file is empty")
-        folder = self.project.folder / "meshes"
-        folder.mkdir(exist_ok=True)
-        stem = FilePath(name).stem.replace(" ", "_") or "part"
-        part = stem
-        i = 2
-        while part in {c.name for c in self.doc.cell} or (folder / f"{part}{suffix}").exists():
-            part = f"{stem}_{i}"
-            i += 1
-        target = folder / f"{part}{suffix}"
-        tmp = folder / f".{part}{suffix}.upload"
-        tmp.write_bytes(content)
+        with self.lock:
+            folder = self.project.folder / "meshes"
+            folder.mkdir(exist_ok=True)
+            stem = FilePath(name).stem.replace(" ", "_") or "part"
+            part, i = stem, 2
+            while (
+                part in {c.name for c in self.doc.cell}
+                or (folder / f"{part}{suffix}").exists()
+                or part in self._reading
+            ):
+                part, i = f"{stem}_{i}", i + 1
+            self._reading.add(part)
         try:
-            mesh = load_mesh(tmp.rename(target), units)
-        except CellError as err:
-            target.unlink(missing_ok=True)
-            raise StudioError(str(err).replace(target.name, name)) from err
-        extent = float(np.max(mesh.extents)) if len(mesh.vertices) else 0.0
-        doc = self.edit()
-        doc.cell.append(CellPartDoc(name=part, mesh=f"meshes/{target.name}", units=units))  # type: ignore[arg-type]
-        try:
-            self.commit(doc, f"add part {part}")
-        except CadpathError:
-            target.unlink(missing_ok=True)
-            raise
+            target = folder / f"{part}{suffix}"
+            tmp = folder / f".{part}{suffix}.upload"
+            tmp.write_bytes(content)
+            try:
+                mesh = load_mesh(tmp.rename(target), units)  # the long part, off the lock
+            except CellError as err:
+                target.unlink(missing_ok=True)
+                raise StudioError(str(err).replace(target.name, name)) from err
+            extent = float(np.max(mesh.extents)) if len(mesh.vertices) else 0.0
+            entry = CellPartDoc(name=part, mesh=f"meshes/{target.name}", units=units)  # type: ignore[arg-type]
+
+            def with_part(doc: ProjectDoc) -> ProjectDoc:
+                doc.cell.append(entry)
+                return doc
+
+            try:  # the new cell and its paths built off the lock; edits made meanwhile are kept
+                self.commit_off_lock(with_part, f"add part {part}")
+            except CadpathError:
+                target.unlink(missing_ok=True)
+                raise
+        finally:
+            with self.lock:
+                self._reading.discard(part)
         return part, size_warning(extent, units)
 
     # -- segment settings ------------------------------------------------------------------------

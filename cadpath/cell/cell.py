@@ -82,6 +82,7 @@ class Cell:
         self._world: trimesh.Trimesh | None = trimesh.util.concatenate(meshes) if meshes else None  # type: ignore[assignment]
         self._intersector: Any = None
         self._corners: FloatArray | None = None
+        self._tri_box: tuple[FloatArray, FloatArray] | None = None
 
     def world_meshes(self) -> dict[str, trimesh.Trimesh]:
         """Each part's mesh in the world frame, ``{name: mesh}``: placed once when the cell is
@@ -231,12 +232,41 @@ class Cell:
         # farther, the point stands on the surface there
         far = np.flatnonzero(found & (np.linalg.norm(hits - pts, axis=1) > ON_SURFACE))
         if far.size:
-            near, near_n, _ = self.closest(pts[far])
-            d_near = np.linalg.norm(near - pts[far], axis=1)
+            near, near_n = self._near_surface(pts[far])
+            d_near = np.linalg.norm(near - pts[far], axis=1)  # NaN: no surface that near
             d_axis = np.linalg.norm(hits[far] - pts[far], axis=1)
-            stands = (d_near <= ON_SURFACE) & (d_axis > 4.0 * d_near)
+            stands = np.isfinite(d_near) & (d_axis > 4.0 * np.nan_to_num(d_near))
             hits[far[stands]], normals[far[stands]] = near[stands], near_n[stands]
         return hits, normals, found
+
+    def _near_surface(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The closest surface points and normals for ``points`` (M, 3) where the surface is within
+        :data:`ON_SURFACE` (NaN rows elsewhere). Few points are compared with the triangles whose
+        boxes come that near, without building the closest-point tree of the whole cell."""
+        assert self._world is not None
+        if len(points) > _NEAR_DIRECT:
+            near, normals, _ = self.closest(points)
+            far = np.linalg.norm(near - points, axis=1) > ON_SURFACE
+            near[far], normals[far] = np.nan, np.nan
+            return near, normals
+        with self._lock:
+            if self._tri_box is None:
+                tri = np.asarray(self._world.triangles, dtype=np.float64)
+                self._tri_box = (tri.min(axis=1), tri.max(axis=1))
+            lo, hi = self._tri_box
+        near = np.full((len(points), 3), np.nan)
+        normals = np.full((len(points), 3), np.nan)
+        for k, p in enumerate(points):
+            cand = np.flatnonzero(np.all(lo - ON_SURFACE <= p, axis=1) & np.all(p <= hi + ON_SURFACE, axis=1))
+            if not cand.size:
+                continue
+            tri = self._world.triangles[cand]
+            on = trimesh.triangles.closest_point(tri, np.repeat(p[None], len(cand), axis=0))
+            j = int(np.argmin(np.linalg.norm(on - p, axis=1)))
+            if float(np.linalg.norm(on[j] - p)) <= ON_SURFACE:
+                near[k] = on[j]
+                normals[k] = self._smooth_normals(cand[j : j + 1], on[j : j + 1])[0]
+        return near, normals
 
     def _smooth_normals(self, tris: NDArray[np.int64], points: FloatArray) -> FloatArray:
         """The smooth outward normals at ``points`` on triangles ``tris`` of the world mesh: the
@@ -268,6 +298,8 @@ class Cell:
 #: A point this near the surface stands on it [m] (the display tessellation of STEP parts is
 #: within 0.3 mm of the exact faces).
 ON_SURFACE = 5e-4
+#: More points than this near-surface test use the closest-point tree of the whole cell.
+_NEAR_DIRECT = 256
 
 #: Faces meeting at a sharper angle than this are not smoothed together [degrees].
 SMOOTHING_ANGLE_DEG = 30.0

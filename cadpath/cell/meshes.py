@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
@@ -167,7 +169,38 @@ def _mesh_arrays(path: str, max_faces: int) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)
 
 
+#: Meshes read lately, by the file's identity (path, size, modification time) and units: a cell
+#: rebuilt after an edit does not read (nor isolate) its files again.
+_READ_CACHE: OrderedDict[tuple[str, int, int, str], trimesh.Trimesh] = OrderedDict()
+_READ_CACHE_SIZE = 32
+_READ_CACHE_LOCK = threading.Lock()
+
+
 def load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
+    """Load one mesh file as a triangle mesh in metres (a copy of a cached read when the file has
+    not changed since; see :func:`_load_mesh`)."""
+    p = Path(path)
+    try:
+        st = p.stat()
+        key: tuple[str, int, int, str] | None = (str(p.resolve()), st.st_size, st.st_mtime_ns, str(units))
+    except OSError:
+        key = None
+    if key is not None:
+        with _READ_CACHE_LOCK:
+            hit = _READ_CACHE.get(key)
+            if hit is not None:
+                _READ_CACHE.move_to_end(key)
+                return hit.copy()
+    mesh = _load_mesh(p, units)
+    if key is not None:
+        with _READ_CACHE_LOCK:
+            _READ_CACHE[key] = mesh.copy()
+            while len(_READ_CACHE) > _READ_CACHE_SIZE:
+                _READ_CACHE.popitem(last=False)
+    return mesh
+
+
+def _load_mesh(path: str | Path, units: str = "m") -> trimesh.Trimesh:
     """Load one mesh file as a triangle mesh in metres.
 
     Args:
