@@ -129,14 +129,18 @@ def test_two_clients_editing_concurrently_lose_nothing(studio):
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
     # a burst from one client: 500 edits at up to 100 per second (the socket slows a busy server's
     # sender down, so the count is fixed rather than the duration); the last value wins
-    sent = 0
+    sent, threads = 0, []
     while sent < 500:
         x = float(-300 - (sent % 97))
         a.update(studio.robot.base_xyz, (x, 0.0, 0.0))
         last_x = x
         sent += 1
+        threads.append(threading.active_count())
         time.sleep(0.01)  # the burst's pace (up to 100 edits a second), not a wait
     _wait_idle(studio)
+    # the edits coalesce: one thread settles every field's pause, none is started per key press
+    # (viser's own pool has at most 32 workers)
+    assert max(threads) <= threads[0] + 40, (threads[0], max(threads))
     assert np.asarray(studio.state.doc.robot.base)[0, 3] == pytest.approx(last_x / 1000.0)
     assert studio.internal_errors == []
     assert read_project(studio.state.recovery_path) == studio.state.doc  # autosaved as shown

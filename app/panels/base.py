@@ -15,6 +15,7 @@ field that is not being typed in shows the document's value.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -23,6 +24,54 @@ if TYPE_CHECKING:
 
 #: A typed value is committed when its field has been still this long [s].
 SETTLE = 0.6
+
+
+class _Settler:
+    """One thread for every field's pause: a burst of key presses moves its field's deadline
+    instead of starting a timer thread each (no threads pile up however fast edits arrive)."""
+
+    def __init__(self) -> None:
+        self._cv = threading.Condition()
+        self._due: dict[Bound, float] = {}
+        self._running: set[Bound] = set()
+        self._thread: threading.Thread | None = None
+
+    def schedule(self, field: Bound, delay: float) -> None:
+        with self._cv:
+            self._due[field] = time.monotonic() + delay
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._run, daemon=True, name="cadpath-fields")
+                self._thread.start()
+            self._cv.notify()
+
+    def pending(self, field: Bound) -> bool:
+        with self._cv:
+            return field in self._due or field in self._running
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._due:
+                    if not self._cv.wait(timeout=30.0) and not self._due:
+                        self._thread = None
+                        return
+                now = time.monotonic()
+                ready = [f for f, t in self._due.items() if t <= now]
+                if not ready:
+                    self._cv.wait(timeout=min(self._due.values()) - now)
+                    continue
+                for f in ready:
+                    del self._due[f]
+                self._running.update(ready)
+            for f in ready:
+                try:
+                    f._commit()
+                finally:
+                    with self._cv:
+                        self._running.discard(f)
+
+
+_SETTLER = _Settler()
 
 
 class Panel:
@@ -87,7 +136,6 @@ class Bound:
     ):
         self.studio, self.handle, self.read, self.write, self.settle = studio, handle, read, write, settle
         self.syncing = False
-        self.timer: threading.Timer | None = None
         self.client: Any = None
         self.last: Any = handle.value
         """The value the field last showed or committed: sent again (leaving the field), it is no edit."""
@@ -99,24 +147,18 @@ class Bound:
         if _same(self.handle.value, self.last) and not self.busy():
             return
         self.client = getattr(event, "client", None)
-        if self.timer is not None:
-            self.timer.cancel()
         if self.settle <= 0:
-            self.timer = None
             self._commit()
             return
-        self.timer = threading.Timer(self.settle, self._commit)
-        self.timer.daemon = True
-        self.timer.start()
+        _SETTLER.schedule(self, self.settle)
 
     def busy(self) -> bool:
         """Typed in and not committed yet."""
-        return self.timer is not None and self.timer.is_alive()
+        return _SETTLER.pending(self)
 
     def _commit(self) -> None:
         studio = self.studio
         with studio.state.lock:
-            self.timer = None
             value = self.handle.value
             try:
                 if _same(value, self.read()):
