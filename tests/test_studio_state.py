@@ -490,3 +490,61 @@ def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(tmp_path):
     state.new_path("more")
     state.save()
     assert saved.stat().st_mode & 0o777 == 0o640  # saving keeps the file's mode
+
+
+def _in_thread(fn):  # type: ignore[no-untyped-def]
+    import threading
+
+    out: dict[str, object] = {}
+
+    def run():  # type: ignore[no-untyped-def]
+        try:
+            out["result"] = fn()
+        except Exception as err:
+            out["error"] = err
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    return t, out
+
+
+def test_a_search_runs_off_the_document_one_at_a_time_and_can_be_cancelled(state):
+    import time
+
+    from tests.browser import wait_for
+
+    seen: list[float] = []
+    t, out = _in_thread(
+        lambda: state.place_base(
+            "seam", x=(-0.2, 0.2), y=(-0.2, 0.2), yaw_deg=(-180, 180), on_progress=lambda w, d: seen.append(d)
+        )
+    )
+    wait_for(lambda: state.job is not None and seen, what="the search to start")
+    # the document answers meanwhile: edits commit while the search runs
+    took = []
+    while state.job is not None and len(took) < 20:
+        start = time.monotonic()
+        with state.lock:
+            state.set_robot(tcp=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.11 + 1e-3 * len(took)], [0, 0, 0, 1]])
+        took.append(time.monotonic() - start)
+    assert took and float(np.median(took)) < 0.5, took
+    assert state.job is not None  # 20 quick edits take far less than the search
+    with pytest.raises(StudioError, match="is running: wait for it, or cancel it"):
+        state.optimize_rotation("seam")
+    t.join(300)
+    # the edit changed the document the search ran on: its result is not kept
+    assert isinstance(out.get("error"), StudioError) and "the document changed while" in str(out["error"])
+    assert state.base_search is None and state.job is None
+    assert seen == sorted(seen) and 0 < seen[-1] <= 1
+    # cancelled: stops at its next step
+    t, out = _in_thread(lambda: state.place_base("seam", x=(-0.2, 0.2), y=(-0.2, 0.2)))
+    wait_for(lambda: state.job is not None and state.job_done > 0, what="the second search")
+    assert "base placement" in state.cancel_job()
+    t.join(300)
+    assert "cancelled; nothing was kept" in str(out.get("error"))
+    assert state.job is None and state.base_search is None
+    with pytest.raises(StudioError, match="no search is running"):
+        state.cancel_job()
+    # left alone, it finishes and is kept
+    result = state.place_base("seam", x=(-0.05, 0.05), y=(-0.05, 0.05), yaw_deg=(0, 0))
+    assert state.base_search == ("seam", result)

@@ -91,17 +91,32 @@ class OptimisePanel(Panel):
         self.base_run = gui.add_button("Run base placement")
         self.base_apply = gui.add_button("Move the robot there")
         self.base_md = gui.add_markdown("Not run yet.")
-        self.opt_run.on_click(g(self._on_optimize))
+        self.job_cancel = gui.add_button("Cancel the search", color="red")
+        # the searches run off the document's lock: the other tabs are answered meanwhile
+        self.opt_run.on_click(studio.unlocked(self._on_optimize))
         self.opt_apply.on_click(g(self._on_apply_rotation))
-        self.base_run.on_click(g(self._on_place_base))
+        self.base_run.on_click(studio.unlocked(self._on_place_base))
         self.base_apply.on_click(g(self._on_apply_base))
+        self.job_cancel.on_click(g(lambda event: self.studio.set_status(f"cancelling {self.state.cancel_job()}")))
+
+    def _progress(self, what: str, done: float) -> None:
+        self.studio.set_status(f"{what}: {done * 100:.0f} % (Cancel the search stops it)")
 
     def _on_optimize(self, event: Any) -> None:
-        name = self.studio.selected()
-        before = self.state.reach(name)
+        with self.state.lock:
+            name = self.studio.selected()
+            before = self.state.reach(name)
+        self.studio.set_status(f"searching the tool rotation of {name!r}")
         result = self.state.optimize_rotation(
-            name, range_deg=float(self.opt_range.value), step_deg=float(self.opt_step.value)
+            name,
+            range_deg=float(self.opt_range.value),
+            step_deg=float(self.opt_step.value),
+            on_progress=self._progress,
         )
+        with self.state.lock:
+            self._show_rotation(name, before, result)
+
+    def _show_rotation(self, name: str, before: Any, result: Any) -> None:
         self.opt_map.image = _optimization_map(result)
         self._draw_map_in_scene(name, result)
         verdict = "a sequence exists" if result.feasible else "blocked: " + "; ".join(result.why.values())
@@ -130,7 +145,7 @@ class OptimisePanel(Panel):
             wxyz=(np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0),
             position=(cx, cy, cz),
         )
-        handle.on_click(self.studio.guard(lambda event: self._on_map_click(event, name, result)))
+        handle.on_click(self.studio.unlocked(lambda event: self._on_map_click(event, name, result)))
 
     def _on_map_click(self, event: Any, name: str, result: Any) -> None:
         (cx, cy, cz), (w, h) = self.MAP_CENTRE, self.MAP_SIZE
@@ -145,16 +160,25 @@ class OptimisePanel(Panel):
         target = int(cols[min(len(cols) - 1, int(u * len(cols)))])
         grid = np.asarray(result.grid_deg)
         angle = float(grid[min(len(grid) - 1, int(v * len(grid)))])
-        self.state.pin_angle(name, target, angle)
+        with self.state.lock:
+            self.state.pin_angle(name, target, angle)
         self._on_optimize(None)
         self.studio.set_status(f"pinned the tool at {angle:+.0f} deg at target {target} of {name!r}; searched again")
 
     def _on_place_base(self, event: Any) -> None:
-        name = self.studio.selected()
-        before = self.state.reach(name)
+        with self.state.lock:
+            name = self.studio.selected()
+            before = self.state.reach(name)
         x = tuple(v / 1e3 for v in self.base_x.value)
         y = tuple(v / 1e3 for v in self.base_y.value)
-        result = self.state.place_base(name, x=x, y=y, yaw_deg=tuple(self.base_yaw_range.value))
+        self.studio.set_status(f"searching the base placement for {name!r}")
+        result = self.state.place_base(
+            name, x=x, y=y, yaw_deg=tuple(self.base_yaw_range.value), on_progress=self._progress
+        )
+        with self.state.lock:
+            self._show_base(name, before, result)
+
+    def _show_base(self, name: str, before: Any, result: Any) -> None:
         heat = result.heat
         z = float(self.state.project.robot().base[2, 3]) + 0.002
         step = min(np.ptp(heat[:, 0]), np.ptp(heat[:, 1])) / max(1.0, np.sqrt(len(heat)) - 1.0) or 0.05

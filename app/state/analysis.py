@@ -3,6 +3,8 @@ force-control simulation and the export; each keeps its last result for the pane
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -43,6 +45,63 @@ class Analysis(DocumentState):
         """Tool angles [deg] pinned at targets, per path, for the rotation search."""
         self.base_search: tuple[str, Any] | None = None
         """The last base placement: (path name, :class:`cadpath.optimize.base.BaseResult`)."""
+        self.job: str | None = None
+        """The search running now (one per document at a time), or None."""
+        self.job_done = 0.0
+        """Its share done, 0 to 1."""
+        self._cancel = threading.Event()
+
+    # -- jobs --------------------------------------------------------------------------------
+
+    def cancel_job(self) -> str:
+        """Ask the running search to stop (it stops at its next step and keeps nothing)."""
+        if self.job is None:
+            raise StudioError("no search is running")
+        self._cancel.set()
+        return self.job
+
+    def _run_job(
+        self, what: str, gather: Callable[[], Any], work: Callable[[Any, Callable[[float], None]], Any],
+        on_progress: Callable[[str, float], None] | None = None,
+    ) -> Any:  # fmt: skip
+        """Run a search without holding the document: ``gather()`` its inputs under the lock,
+        ``work(inputs, progress)`` off it (other tabs are answered meanwhile), one search at a time.
+        The result is returned only if the document is still the one it was computed for.
+
+        Raises:
+            StudioError: another search is running, this one was cancelled, or the document
+                changed while it ran (nothing is kept then).
+        """
+        with self.lock:
+            if self.job is not None:
+                raise StudioError(f"{self.job} is running: wait for it, or cancel it (Optimise tab)")
+            self.job, self.job_done = what, 0.0
+            self._cancel.clear()
+            base = self.project
+            try:
+                inputs = gather()
+            except BaseException:
+                self.job = None
+                raise
+
+        def progress(done: float) -> None:
+            if self._cancel.is_set():
+                raise _Cancelled
+            self.job_done = float(done)
+            if on_progress is not None:
+                on_progress(what, float(done))
+
+        try:
+            result = work(inputs, progress)
+        except _Cancelled:
+            raise StudioError(f"{what} cancelled; nothing was kept") from None
+        finally:
+            with self.lock:
+                self.job = None
+        with self.lock:
+            if self.project is not base:
+                raise StudioError(f"the document changed while {what} ran; run it again")
+        return result
 
     # -- timing ------------------------------------------------------------------------------
 
@@ -79,26 +138,46 @@ class Analysis(DocumentState):
 
     # -- optimisation ------------------------------------------------------------------------
 
-    def optimize_rotation(self, name: str, *, range_deg: float = 180.0, step_deg: float = 5.0) -> Any:
-        """Search the tool rotation about its own axis for a path (from its authored orientation);
-        the result is kept in :attr:`optimization` until applied."""
+    def optimize_rotation(
+        self,
+        name: str,
+        *,
+        range_deg: float = 180.0,
+        step_deg: float = 5.0,
+        on_progress: Callable[[str, float], None] | None = None,
+    ) -> Any:
+        """Search the tool rotation about its own axis for a path (from its authored orientation),
+        off the document's lock (:meth:`_run_job`); the result is kept in :attr:`optimization`
+        until applied."""
         from cadpath.optimize import optimize_tool_rotation
 
-        doc = self.edit(name)
-        path = self._path(doc, name)
-        path.tool_rotation = None
-        authored = self.project.derive(doc).targets(name)
-        robot, checker = self.robot()
-        result = optimize_tool_rotation(
-            robot,
-            authored,
-            range_deg=range_deg,
-            step_deg=step_deg,
-            cell=checker,
-            options=None,
-            pinned=self.pins.get(name) or None,
-        )
-        self.optimization = (name, result)
+        def gather() -> Any:
+            doc = self.edit(name)
+            path = self._path(doc, name)
+            path.tool_rotation = None
+            authored = self.project.derive(doc).targets(name)
+            robot, checker = self.robot()
+            return robot, authored, checker, dict(self.pins.get(name) or {})
+
+        def work(inputs: Any, progress: Callable[[float], None]) -> Any:
+            from cadpath.reach import CollisionChecker
+
+            robot, authored, shared, pins = inputs
+            checker = CollisionChecker(robot, shared.meshes)  # its own: the shared one serves the other tabs
+            return optimize_tool_rotation(
+                robot,
+                authored,
+                range_deg=range_deg,
+                step_deg=step_deg,
+                cell=checker,
+                options=None,
+                pinned=pins or None,
+                progress=progress,
+            )
+
+        result = self._run_job(f"the rotation search of {name!r}", gather, work, on_progress)
+        with self.lock:
+            self.optimization = (name, result)
         return result
 
     def pin_angle(self, name: str, target: int, angle_deg: float) -> None:
@@ -110,21 +189,37 @@ class Analysis(DocumentState):
             raise StudioError(f"a pinned angle must be within +-180 deg, got {angle_deg!r}")
         self.pins.setdefault(name, {})[int(target)] = float(angle_deg)
 
-    def place_base(self, name: str, *, x: Any, y: Any, yaw_deg: Any = (-180.0, 180.0)) -> Any:
+    def place_base(
+        self,
+        name: str,
+        *,
+        x: Any,
+        y: Any,
+        yaw_deg: Any = (-180.0, 180.0),
+        on_progress: Callable[[str, float], None] | None = None,
+    ) -> Any:
         """Search the robot's base placement (z up, at the current height) for a path over the
         region ``x``, ``y`` [m] and ``yaw_deg``; the result is kept in :attr:`base_search` until
         applied."""
         from cadpath.errors import GeometryError
         from cadpath.optimize import optimize_base
 
-        if self.derived(name) is None:
-            raise StudioError(f"path {name!r} has no targets")
-        robot, checker = self.robot()
-        try:
-            result = optimize_base(robot, self.project.targets(name), x=x, y=y, yaw_deg=yaw_deg, cell=checker)
-        except GeometryError as err:
-            raise StudioError(f"base placement refused: {err}") from err
-        self.base_search = (name, result)
+        def gather() -> Any:
+            if self.derived(name) is None:
+                raise StudioError(f"path {name!r} has no targets")
+            robot, checker = self.robot()
+            return robot, self.project.targets(name), checker
+
+        def work(inputs: Any, progress: Callable[[float], None]) -> Any:
+            robot, targets, shared = inputs
+            try:
+                return optimize_base(robot, targets, x=x, y=y, yaw_deg=yaw_deg, cell=shared.meshes, progress=progress)
+            except GeometryError as err:
+                raise StudioError(f"base placement refused: {err}") from err
+
+        result = self._run_job(f"the base placement of {name!r}", gather, work, on_progress)
+        with self.lock:
+            self.base_search = (name, result)
         return result
 
     def apply_base(self) -> None:
@@ -218,3 +313,7 @@ class Analysis(DocumentState):
         self.calibration_report = "" if result.calibration is None else result.calibration.report()
         self.last_export = result
         return list(result.files)
+
+
+class _Cancelled(Exception):
+    """Raised from a search's progress callback when the user cancelled it."""

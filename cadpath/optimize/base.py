@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -71,6 +71,7 @@ def optimize_base(
     collisions: bool = True,
     grid: int = 7,
     yaw_steps: int = 12,
+    progress: Callable[[float], None] | None = None,
 ) -> BaseResult:
     """The base pose in the region that maximises the reachable fraction, then the smallest
     joint-limit and singularity margins: a grid over x, y and yaw, then a pattern search around
@@ -84,6 +85,8 @@ def optimize_base(
         yaw_deg: (low, high) of the rotation about z [deg].
         z: the base height [m]; default the robot's current one.
         cell: cell meshes or a :class:`~cadpath.reach.CollisionChecker` for the final check.
+        progress: called with the share of the search done (0 to 1) after every placement; it
+            may raise to stop the search (a cancel).
     """
     from dataclasses import replace as _replace
 
@@ -109,9 +112,13 @@ def optimize_base(
     height = float(robot.base[2, 3]) if z is None else float(z)
     count = 0
 
+    planned = grid * grid * (yaw_steps if wr[1] > wr[0] else 1) + 36  # the grid, then the pattern search
+
     def score(px: float, py: float, yaw: float) -> tuple[float, float]:
         nonlocal count
         count += 1
+        if progress is not None:
+            progress(min(1.0, count / planned))
         placed = _replace(robot, base=_pose(px, py, height, np.radians(yaw)))
         rep = check_reachability(placed, targets, collisions=False)
         margin = float(np.min(rep.singularity_ratio)) if len(rep) else 0.0

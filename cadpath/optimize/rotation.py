@@ -13,7 +13,7 @@ search runs again, until the optimum is free of collisions.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -113,6 +113,7 @@ def optimize_tool_rotation(
     weights: RotationWeights | None = None,
     pinned: Mapping[int, float] | None = None,
     max_angle_step_deg: float | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> RotationResult:
     """The tool rotation about its own axis at every target that makes the path reachable at the
     least cost (see the module). Positions and tool axes are unchanged.
@@ -128,6 +129,8 @@ def optimize_tool_rotation(
         weights: :class:`RotationWeights`.
         pinned: ``{target index: angle [deg]}`` fixed by the user (the nearest grid angle).
         max_angle_step_deg: largest rotation change between neighbours [deg]; default 2 grid steps.
+        progress: called with the share of the search done (0 to 1) now and then; it may raise to
+            stop the search (a cancel).
 
     Returns:
         :class:`RotationResult`; when no sequence exists, the best partial one and the blocking
@@ -174,7 +177,7 @@ def optimize_tool_rotation(
     if collisions:
         checker = cell if isinstance(cell, CollisionChecker) else CollisionChecker(robot, cell)
     for _ in range(50):
-        path, cost, reached = _viterbi(q, valid, state_cost, rad, step_limit, opts.max_joint_step, w)
+        path, cost, reached = _viterbi(q, valid, state_cost, rad, step_limit, opts.max_joint_step, w, progress)
         if path is None or checker is None:
             break
         ai, bi = path[:, 0], path[:, 1]
@@ -228,6 +231,7 @@ def _viterbi(
     step_limit: float,
     jump: float,
     w: RotationWeights,
+    progress: Callable[[float], None] | None = None,
 ) -> tuple[NDArray[np.int64] | None, float, int]:
     """The cheapest allowed sequence ``(path (N, 2) of (angle, branch), cost, last target reached)``.
 
@@ -256,6 +260,8 @@ def _viterbi(
     back_a = np.zeros((n, k, 8), dtype=np.int64)
     back_b = np.zeros((n, k, 8), dtype=np.int64)
     for i in range(1, n):
+        if progress is not None and i % 256 == 0:
+            progress(i / n)
         if not np.isfinite(total).any():
             return None, float("inf"), i - 1
         # from (offset D, target angle K, wrist 2, 4 branches) to (K, wrist 2, 4 branches), joint by

@@ -51,6 +51,11 @@ def _bvh(mesh: Any) -> coal.BVHModelOBBRSS:
     return model
 
 
+#: Ray queries on the parts' meshes, one at a time (their engines are not thread-safe and are
+#: shared by every checker built on the same meshes).
+_RAY_LOCK = threading.Lock()
+
+
 class CollisionChecker:
     """Checks batches of configurations of one robot in one cell.
 
@@ -77,7 +82,7 @@ class CollisionChecker:
         self.contact_tolerance = float(contact_tolerance)
         self.broad_phase = broad_phase
         self.meshes = dict(cell or {})
-        self._query_lock = threading.Lock()
+        self._query_lock = _RAY_LOCK  # the parts' ray engines are shared by every checker
         geom = robot.collision_model.copy()
         robot_geoms = {g.name: i for i, g in enumerate(geom.geometryObjects)}
         base_inv = invert_pose(robot.base)
