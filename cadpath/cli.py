@@ -37,6 +37,18 @@ def _open(project_path: str) -> Any:
     return Project.open(project_path)
 
 
+def _paths_with_segments(project: Any, *, quiet: bool = False) -> list[str]:
+    """The project's paths that have segments; each empty one is named on stderr and skipped (a
+    path the studio created and nothing was built in yet). The studio applies the same rule."""
+    names = []
+    for p in project.doc.paths:
+        if p.segments:
+            names.append(p.name)
+        elif not quiet:
+            _progress(f"path {p.name!r} has no segments yet: skipped")
+    return names
+
+
 def _refuse_large(project: Any, name: str, what: str, limit: int, per_target: float = 1.0) -> None:
     """Refuse a command on a path whose estimated targets (times ``per_target``) pass ``limit``,
     before the path is discretized (:mod:`cadpath.budget`)."""
@@ -51,7 +63,7 @@ def _cmd_discretize(args: argparse.Namespace) -> int:
     from cadpath.summary import format_summary
 
     project = _open(args.project)
-    names = [args.path] if args.path else [p.name for p in project.doc.paths]
+    names = [args.path] if args.path else _paths_with_segments(project)
     chunks: list[str] = []
     for name in names:
         path = project.build_path(name)
@@ -76,7 +88,7 @@ def _cmd_reach(args: argparse.Namespace) -> int:
     robot = project.robot()
     _progress(f"loading the cell ({len(project.doc.cell)} parts) and the {robot.name.upper()} collision model")
     checker = CollisionChecker(robot, project.cell().world_meshes()) if not args.no_collisions else None
-    names = [args.path] if args.path else [p.name for p in project.doc.paths]
+    names = [args.path] if args.path else _paths_with_segments(project)
     for name in names:
         _refuse_large(project, name, f"targets of path {name!r} to check", MAX_CHECK_TARGETS)
     failed = False
@@ -101,7 +113,7 @@ def _cmd_time(args: argparse.Namespace) -> int:
     joint_moves = JointMoves(args.format, args.joint_speed)
     project = _open(args.project)
     robot = project.robot()
-    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    name = args.path or next(iter(_paths_with_segments(project, quiet=True)), None)
     if name is None:
         print("this project has no paths")
         return 0
@@ -163,7 +175,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         force=args.force,
         timed_speeds=args.timed_speeds,
     )
-    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    name = args.path or next(iter(_paths_with_segments(project, quiet=True)), None)
     if name is not None:
         limit = MAX_TIMING_TARGETS if args.timed_speeds else MAX_CHECK_TARGETS
         _refuse_large(project, name, "targets to export", limit)
@@ -196,7 +208,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     from cadpath.reach import CollisionChecker, check_reachability
 
     project = _open(args.project)
-    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    name = args.path or next(iter(_paths_with_segments(project, quiet=True)), None)
     if name is None:
         raise CadpathError("the project has no paths to optimize")
     try:
@@ -262,7 +274,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from cadpath.project import write_atomic
 
     project = _open(args.project)
-    name = args.path or (project.doc.paths[0].name if project.doc.paths else None)
+    name = args.path or next(iter(_paths_with_segments(project, quiet=True)), None)
     if name is None:
         raise CadpathError("the project has no paths to simulate")
     _refuse_large(project, name, "targets to simulate along", MAX_TIMING_TARGETS)

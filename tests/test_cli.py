@@ -65,6 +65,26 @@ def test_reach_exit_1_when_targets_fail(tmp_path, capsys):
     assert "unreachable" in out and "out of reach" in out
 
 
+def test_a_path_without_segments_is_skipped_with_a_notice_everywhere(tmp_path, capsys):
+    """The studio's New path saves an empty path; every command skips it with a notice (and names
+    it when asked for it), the export takes the first path that has segments."""
+    data = json.loads(DEMO.read_text())
+    data["paths"].insert(0, {"name": "empty", "segments": []})
+    shutil.copytree(DEMO.parent / "meshes", tmp_path / "meshes")
+    project = tmp_path / "p.json"
+    project.write_text(json.dumps(data))
+    assert main(["reach", str(project), "--no-collisions"]) == 0
+    captured = capsys.readouterr()
+    assert "path 'empty' has no segments yet: skipped" in captured.err
+    assert captured.out.count("reachable:") == 2
+    assert main(["discretize", str(project)]) == 0
+    assert "path 'empty' has no segments yet: skipped" in capsys.readouterr().err
+    assert main(["export", str(project), "--format", "csv", "-o", str(tmp_path / "t.csv")]) == 0
+    assert "path 'seam'" in capsys.readouterr().out
+    assert main(["reach", str(project), "--path", "empty"]) == 2
+    assert "path 'empty' has no segments; add at least one" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("content", "message"),
     [

@@ -141,7 +141,7 @@ def test_tool_tip_inside_a_part_is_a_collision_with_its_depth(depth_mm, ok):
     assert bool(rep.ok[0]) is ok, rep.detail[0]
     if not ok:
         assert rep.reason[0] == "collision"
-        assert rep.detail[0] == f"collision: tool tip {depth_mm:.1f} mm inside 'plate'"
+        assert rep.detail[0].startswith(f"tool tip {depth_mm:.1f} mm inside 'plate'; projecting the targets onto")
 
 
 def test_the_broad_phase_never_changes_a_verdict():

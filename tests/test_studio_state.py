@@ -54,7 +54,7 @@ def test_frame_mode_refuses_collinear_points(state):
 
 def test_build_every_kind_in_a_new_path(state):
     name = state.new_path()
-    state.set_segment_options(step=0.004)
+    state.set_segment_options(step=0.004, projection="none")  # the curves themselves, not projected
     state.set_mode("linear")
     state.pick_ray(*above(0.33, 0.04))
     assert "Linear segment added" in state.pick_ray(*above(0.36, 0.04))
@@ -372,6 +372,25 @@ def test_face_proposals_round_the_boundary_and_along_concave_edges(state):
     assert state.project_json() == before
     with pytest.raises(StudioError, match="edge pick must be one of one edge, face boundary"):
         state.set_edge_pick("all")
+
+
+def test_segments_clicked_on_a_curved_part_follow_its_surface_by_default(state):
+    """Projection defaults to 'axis' for new segments: a line clicked across the demo's curved
+    work-piece lies on it (the straight line between the picks would dig into the hump)."""
+    name = state.new_path()
+    state.set_mode("linear")
+    state.pick_ray(*above(0.33, -0.03))
+    state.pick_ray(*above(0.47, 0.03))
+    seg = state._path(state.doc, name).segments[0]
+    assert seg.projection == "axis"
+    d = state.derived(name)
+    cell = state.project.cell()
+    gap = np.linalg.norm(cell.closest(d.targets.positions)[0] - d.targets.positions, axis=1)
+    assert gap.max() <= 1e-6
+    # the same picks without projection: the straight line's targets stand off or dig into the part
+    state.set_segment_options(projection="none")
+    straight = state.derived(name).targets.positions
+    assert np.linalg.norm(cell.closest(straight)[0] - straight, axis=1).max() > 1e-4
 
 
 def test_projection_is_set_per_segment_from_the_build_options(state):

@@ -65,7 +65,9 @@ class Station(DocumentState):
         self.orientation = "slerp"
         self.tolerance: float | None = None
         """Chord tolerance [m] for new segments; None: the step alone."""
-        self.projection = "none"
+        self.projection = "axis"
+        # segments built from picks follow the picked surface by default (axis projection, the
+        # tool axis from the surface normal); "none" keeps the straight lines between the picks
         """Projection of new segments' targets onto the cell: one of :data:`cadpath.options.PROJECTIONS`."""
         self.process: dict[str, Any] = {}
         """Process angles for new segments (tool_x, lead_deg, tilt_deg, spin_deg)."""

@@ -196,7 +196,7 @@ def export_path(
             list them).
     """
     _check_options(options)
-    name = options.path or (project.doc.paths[0].name if project.doc.paths else None)
+    name = options.path or next((p.name for p in project.doc.paths if p.segments), None)
     if name is None:
         raise ExportError("the project has no paths to export")
     frame_name = options.frame if options.frame is not None else project.path_doc(name).frame

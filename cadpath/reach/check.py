@@ -255,7 +255,8 @@ def check_reachability(
         )
     todo &= reason == "ok"
     for k in np.flatnonzero(todo & (pair != "")):
-        reason[k], detail[k] = "collision", f"collision: {pair[k]}"
+        hint = "; projecting the targets onto the surface (projection 'axis') puts the tool tip on it"
+        reason[k], detail[k] = "collision", pair[k] + (hint if pair[k].startswith("tool tip") else "")
     todo &= reason == "ok"
     for k in np.flatnonzero(todo & (step > opts.max_joint_step)):
         j = int(np.argmax(np.abs(q[k] - prev[k])))
