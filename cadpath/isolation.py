@@ -19,7 +19,7 @@ from typing import Any
 from cadpath.errors import CadpathError
 
 #: The longest a foreign reader may take [s].
-READ_SECONDS = float(os.environ.get("CADPATH_READ_SECONDS", "10"))
+READ_SECONDS = float(os.environ.get("CADPATH_READ_SECONDS", "60"))
 #: The most address space a foreign reader may use [MB].
 READ_MEMORY_MB = int(os.environ.get("CADPATH_READ_MEMORY_MB", "2048"))
 

@@ -239,7 +239,11 @@ def test_another_tab_is_answered_while_a_large_mesh_is_read(page, studio, tmp_pa
         other.update(studio.station.new_path, True)  # an edit from the other tab: a new path
         wait_for(lambda paths=paths: len(studio.state.doc.paths) > paths, what="the other tab's edit")
         latencies.append(time.monotonic() - start)
-    wait_for(lambda: "big_sphere" in {c.name for c in studio.state.doc.cell}, what="the part")
+        time.sleep(0.1)  # the other user's pace (10 edits a second at most), not a wait
+    wait_for(
+        lambda: "big_sphere" in {c.name for c in studio.state.doc.cell},
+        what=f"the part (the status says {studio.status_text!r})",
+    )
     assert len(studio.state.doc.paths) == before + len(latencies)  # every edit made meanwhile is kept
     other.close()
     assert len(latencies) >= 3, "the mesh was read before the other tab could ask much"

@@ -115,7 +115,11 @@ class Timing:
 
 
 def _check_positive(value: Any, name: str, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not np.isfinite(value):
+    try:
+        number = float(value) if isinstance(value, (int, float, np.floating)) and not isinstance(value, bool) else None
+    except OverflowError:  # an integer too large for a float
+        number = None
+    if number is None or not np.isfinite(number):
         raise TimingError(f"{name} must be a positive number of {unit}, got {value!r}")
     if value <= 0:
         raise TimingError(f"{name} must be positive, got {value!r} {unit}")
