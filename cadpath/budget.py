@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from cadpath.errors import CadpathError
 
+#: Triangles of a cell (each part, and all together), counted before a file is expanded.
+MAX_CELL_FACES = 5_000_000
 #: Targets of all the paths of one document together.
 MAX_DOCUMENT_TARGETS = 4_000_000
 #: Targets of one path checked for reachability or exported (about 12 us a target with collisions).
@@ -43,6 +45,7 @@ def refuse_over(what: str, estimate: float, limit: float, hint: str) -> None:
 __all__ = [
     "MAX_BASE_CANDIDATES",
     "MAX_BASE_OFFSET",
+    "MAX_CELL_FACES",
     "MAX_CHECK_TARGETS",
     "MAX_DOCUMENT_TARGETS",
     "MAX_SEARCH_STATES",

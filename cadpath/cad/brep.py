@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from cadpath.budget import MAX_CELL_FACES
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.path.polyline import distance_to_polyline
@@ -362,8 +363,6 @@ def _tessellate(shape: Any, face_map: Any) -> tuple[trimesh.Trimesh, Any]:
     from OCP.TopLoc import TopLoc_Location
     from OCP.TopoDS import TopoDS
 
-    from cadpath.cell.meshes import MAX_FACES
-
     box = Bnd_Box()
     BRepBndLib.Add_s(shape, box)
     if box.IsVoid():
@@ -384,8 +383,8 @@ def _tessellate(shape: Any, face_map: Any) -> tuple[trimesh.Trimesh, Any]:
     for j in range(1, face_map.Extent() + 1):
         tri = BRep_Tool.Triangulation_s(TopoDS.Face(face_map.FindKey(j)), TopLoc_Location())
         count += 0 if tri is None else tri.NbTriangles()
-    if count > MAX_FACES:
-        raise CadError(f"{count:,} triangles is more than the limit of {MAX_FACES:,} per cell")
+    if count > MAX_CELL_FACES:
+        raise CadError(f"{count:,} triangles is more than the limit of {MAX_CELL_FACES:,} per cell")
     verts, tris, owner = [], [], []
     offset = 0
     for j in range(1, face_map.Extent() + 1):

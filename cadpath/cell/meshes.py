@@ -11,6 +11,7 @@ import numpy as np
 import trimesh
 
 from cadpath import options
+from cadpath.budget import MAX_CELL_FACES
 from cadpath.errors import CadpathError
 
 #: Length units a mesh file may be in, and their size in metres.
@@ -45,7 +46,7 @@ def _load_step(path: Path) -> trimesh.Trimesh:
 
 
 #: The most triangles a cell may hold (each part, and all together), checked before a file is expanded.
-MAX_FACES = 5_000_000
+MAX_FACES = MAX_CELL_FACES
 
 
 def _stl_faces(data: bytes) -> int:
