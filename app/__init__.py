@@ -1,1 +1,1 @@
-"""The cadpath studio (browser front end on viser); ``app.state`` holds the document without viser."""
+"""The cadpath studio (browser front end on viser); ``cadpath.studio.state`` holds the document without viser."""

@@ -13,7 +13,7 @@ __all__ = ["demo_project", "main", "parser"]
 
 
 def _cmd_studio(args: argparse.Namespace) -> int:
-    from app.studio import run_studio
+    from .studio import run_studio
 
     run_studio(args.project, host=args.host, port=args.port, allow_origins=tuple(args.allow_origin))
     return 0

@@ -7,9 +7,10 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.state import StudioState, colors_for
-from app.state.colors import REASON_COLORS
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
+
+from .state import StudioState, colors_for
+from .state.colors import REASON_COLORS
 
 #: Most orientation triads drawn per path; more targets are subsampled evenly.
 MAX_TRIADS = 250

@@ -1,8 +1,8 @@
 """The cadpath studio: a viser server on one project, with picking, panels and live results.
 
 The server's scene and GUI are shared by every connected browser tab, so an edit in one tab shows
-in all. Each panel (:mod:`app.panels`) holds its widgets and their callbacks; callbacks read GUI
-values, call the state (:mod:`app.state`) and set handles; any error becomes a notification and
+in all. Each panel (:mod:`cadpath.studio.panels`) holds its widgets and their callbacks; callbacks read GUI
+values, call the state (:mod:`cadpath.studio.state`) and set handles; any error becomes a notification and
 leaves the document as it was.
 """
 
@@ -20,19 +20,20 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.access import limit_uploads, policy_for, serve_guarded
-from app.panels.analysis import OptimisePanel, SimulatePanel, TimingPanel
-from app.panels.build import BuildPanel
-from app.panels.export import ExportPanel
-from app.panels.files import FilesPanel
-from app.panels.robot import RobotPanel
-from app.panels.station import StationPanel
-from app.panels.targets import TargetsPanel
-from app.panels.view import ViewPanel
-from app.scene import SceneView
-from app.state import StudioError, StudioState
-from app.state.studio import MAX_UPLOAD
 from cadpath.errors import CadpathError
+
+from .access import limit_uploads, policy_for, serve_guarded
+from .panels.analysis import OptimisePanel, SimulatePanel, TimingPanel
+from .panels.build import BuildPanel
+from .panels.export import ExportPanel
+from .panels.files import FilesPanel
+from .panels.robot import RobotPanel
+from .panels.station import StationPanel
+from .panels.targets import TargetsPanel
+from .panels.view import ViewPanel
+from .scene import SceneView
+from .state import StudioError, StudioState
+from .state.studio import MAX_UPLOAD
 
 log = logging.getLogger("cadpath.studio")
 

@@ -21,10 +21,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from cadpath.studio.state import StudioState
+from cadpath.studio.state.studio import Pick
 from timing import best_of  # benchmarks/timing.py
 
-from app.state import StudioState
-from app.state.studio import Pick
 from cadpath.cad import read_step
 from cadpath.cad.brep import MESH_ANGLE, MESH_DEFLECTION
 

@@ -27,9 +27,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from app.state import StudioState  # noqa: E402
-from app.state.results import _derive  # noqa: E402
-from app.studio import Studio  # noqa: E402
+from cadpath.studio.state import StudioState  # noqa: E402
+from cadpath.studio.state.results import _derive  # noqa: E402
+from cadpath.studio.studio import Studio  # noqa: E402
+
 from cadpath.project import Project, dump_project, parse_project  # noqa: E402
 from cadpath.project.schema import PathDoc, SegmentDoc  # noqa: E402
 from tests.browser import ARGS, CHROMIUM, free_port  # noqa: E402

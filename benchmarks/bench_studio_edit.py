@@ -19,8 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.state import StudioState
-from app.studio import Studio
+from cadpath.studio.state import StudioState
+from cadpath.studio.studio import Studio
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -43,8 +43,9 @@ def browser() -> Iterator[Any]:
 @pytest.fixture
 def studio(tmp_path: Path) -> Iterator[Any]:
     """A studio of its own on a fresh copy of the demo cell."""
-    from app.state import StudioState
-    from app.studio import Studio
+    from cadpath.studio.state import StudioState
+    from cadpath.studio.studio import Studio
+
     from tests.browser import free_port
 
     folder = tmp_path / "demo"

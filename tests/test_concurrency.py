@@ -14,11 +14,11 @@ import msgspec
 import numpy as np
 import pytest
 import viser
+from cadpath.studio.state import StudioState
+from cadpath.studio.studio import Studio
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from app.state import StudioState
-from app.studio import Studio
 from cadpath.project import read_project
 
 from .browser import free_port, wait_for
@@ -92,7 +92,7 @@ def studio(tmp_path):
 
 def _wait_idle(studio, timeout=180.0):
     """Wait until the callbacks queued on viser's thread pool have run and no typed value is still
-    waiting for its field's pause (app.panels.base.SETTLE)."""
+    waiting for its field's pause (cadpath.studio.panels.base.SETTLE)."""
     for _ in range(2):  # a queued callback may start a field's pause: drain, wait for the fields, again
         done = threading.Event()
         studio.server.gui._thread_executor.submit(done.set)
@@ -168,7 +168,7 @@ def test_foreign_origins_and_hosts_are_refused(studio):
 
 
 def test_a_token_is_needed_off_loopback():
-    from app.access import policy_for
+    from cadpath.studio.access import policy_for
 
     policy = policy_for("0.0.0.0")
     assert policy.token and len(policy.token) >= 24

@@ -113,7 +113,8 @@ def test_cli_optimize_writes_a_project_with_the_rotation(tmp_path, capsys):
     import shutil
     from pathlib import Path as FilePath
 
-    from app.cli import main
+    from cadpath.studio.cli import main
+
     from cadpath.project import Project
 
     folder = tmp_path / "demo"
@@ -154,7 +155,8 @@ def test_cli_optimize_places_the_base(tmp_path, capsys):
     import shutil
     from pathlib import Path as FilePath
 
-    from app.cli import main
+    from cadpath.studio.cli import main
+
     from cadpath.project import Project
 
     folder = tmp_path / "demo"

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from cadpath.studio.cli import main
 
-from app.cli import main
 from cadpath.errors import CadpathError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cadpath.studio.panels.robot import base_yaw_deg, with_base_yaw
+from cadpath.studio.state import StudioState
+from cadpath.studio.state.studio import DEMO_RECOVERY
 from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from app.panels.robot import base_yaw_deg, with_base_yaw
-from app.state import StudioState
-from app.state.studio import DEMO_RECOVERY
 from cadpath.demo import demo_project
 from cadpath.export import ExportError, ExportOptions, export_path
 from cadpath.project import Project, ProjectError, parse_project
@@ -32,7 +32,7 @@ def _killed_after_an_edit(cwd: Path, then: str = "") -> str:
         f"""
         import os, signal
         from pathlib import Path
-        from app.state import StudioState
+        from cadpath.studio.state import StudioState
         from cadpath.demo import demo_project
         state = StudioState.open_copy(demo_project(), Path.cwd())
         print(state.temporary_copy, flush=True)
@@ -66,7 +66,7 @@ def test_an_edit_after_save_as_survives_a_kill(tmp_path):
 
 
 def test_the_demo_copy_leaves_no_temporary_folder_behind(tmp_path):
-    code = "from pathlib import Path\nfrom app.state import StudioState\nfrom cadpath.demo import demo_project\n"
+    code = "from pathlib import Path\nfrom cadpath.studio.state import StudioState\nfrom cadpath.demo import demo_project\n"
     code += "state = StudioState.open_copy(demo_project(), Path.cwd())\nprint(state.temporary_copy)\n"
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True)
     temp = Path(out.stdout.strip())

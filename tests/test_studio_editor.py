@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from cadpath.studio.panels.view import fit_camera
+from cadpath.studio.state import StudioState
+from cadpath.studio.studio import Studio
 
-from app.panels.view import fit_camera
-from app.state import StudioState
-from app.studio import Studio
 from cadpath.demo import demo_project
 
 from .browser import choose, free_port, open_page, project_to_pixel, screenshot, wait_for
@@ -94,7 +94,7 @@ def test_a_typed_value_is_one_undo_step_and_undo_shows_in_the_field(page, studio
 def test_keys_that_arrive_slowly_are_still_one_undo_step(page, studio):
     """A slow connection: each key arrives after the field's pause, so intermediate values commit,
     but one field's commits in a row are one undo step back to the value before the first key."""
-    from app.panels.base import SETTLE
+    from cadpath.studio.panels.base import SETTLE
 
     page.get_by_role("tab", name="Robot").click()
     yaw = page.get_by_label("Base yaw (deg)", exact=True)

@@ -5,9 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from cadpath.studio.state import Pick, StudioError, StudioState, colors_for
+from cadpath.studio.state.studio import MAX_UPLOAD
 
-from app.state import Pick, StudioError, StudioState, colors_for
-from app.state.studio import MAX_UPLOAD
 from cadpath.errors import CadpathError
 from cadpath.project import read_project
 
@@ -490,7 +490,7 @@ def test_picks_belong_to_the_tab_that_makes_them(state):
 
 
 def test_the_demo_opens_as_a_copy_and_saves_into_the_working_folder(tmp_path):
-    from app.cli import demo_project
+    from cadpath.studio.cli import demo_project
 
     source = demo_project()
     before = source.read_bytes()

@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_every_package_is_listed_for_the_wheel():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = set(find_packages(str(ROOT), include=["cadpath*", "app*"]))
+    found = set(find_packages(str(ROOT), include=["cadpath*"]))
+    found |= {"cadpath.studio" + name[3:] for name in find_packages(str(ROOT), include=["app", "app.*"])}
     assert found <= listed, f"add {sorted(found - listed)} to [tool.setuptools] packages in pyproject.toml"
     assert "cadpath.assets" in listed
 
@@ -67,7 +68,7 @@ def test_the_installed_wheel_runs_cadpath_studio(installed):
     out = subprocess.run([cadpath, "studio", "--help"], cwd=work, env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and "a copy of the bundled demo" in " ".join(out.stdout.split())
     probe = (
-        "from cadpath.demo import demo_project; from app.state import StudioState; import pathlib, cadpath; "
+        "from cadpath.demo import demo_project; from cadpath.studio.state import StudioState; import pathlib, cadpath; "
         "p = demo_project(); s = StudioState.open_copy(p, pathlib.Path.cwd()); "
         "print(cadpath.__file__); print(p); print(len(s.project.cell().parts), len(s.derived('seam').targets))"
     )
@@ -75,6 +76,13 @@ def test_the_installed_wheel_runs_cadpath_studio(installed):
     assert out.returncode == 0, out.stderr
     module, demo, counts = out.stdout.split("\n")[:3]
     assert module.startswith(str(site)) and demo.startswith(str(site))  # from the wheel, not the source tree
+    # the studio installs inside cadpath: no top-level package that could clash with another 'app'
+    assert (site / "cadpath" / "studio" / "studio.py").is_file()
+    assert not (site / "app").exists()
+    out = subprocess.run(
+        [python, "-m", "cadpath", "studio", "--help"], cwd=work, env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0 and "a copy of the bundled demo" in " ".join(out.stdout.split()), out.stderr
     parts, targets = map(int, counts.split())
     assert parts == 4 and targets > 50
     port = _free_port()

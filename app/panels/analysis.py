@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import viser.uplot as uplot
 
-from app.panels.base import Panel
-from app.state import StudioError
 from cadpath.options import CONTROLLERS, RULE_BASES
+
+from ..state import StudioError
+from .base import Panel
 
 
 def _map_columns(n: int) -> np.ndarray:

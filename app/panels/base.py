@@ -20,7 +20,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from app.studio import Studio
+    from ..studio import Studio
 
 #: A typed value is committed when its field has been still this long [s].
 SETTLE = 0.6

@@ -6,9 +6,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from app.panels.base import Panel
-from app.state.studio import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES
 from cadpath.options import ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES
+
+from ..state.studio import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES
+from .base import Panel
 
 
 class BuildPanel(Panel):

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from app.panels.base import Panel
-from app.state import StudioError
 from cadpath.export import ExportOptions
 from cadpath.export.calibration import parse_joints, parse_taught
 from cadpath.options import ARCS, ROTATIONS, TABLE_UNITS
+
+from ..state import StudioError
+from .base import Panel
 
 
 class ExportPanel(Panel):

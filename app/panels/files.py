@@ -8,8 +8,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from app.panels.base import Panel
 from cadpath.options import UNITS
+
+from .base import Panel
 
 
 class FilesPanel(Panel):

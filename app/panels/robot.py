@@ -7,9 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from app.panels.base import Panel
-from app.state import StudioError
 from cadpath.options import MODELS
+
+from ..state import StudioError
+from .base import Panel
 
 SIGNS = {"free": 0, "+": 1, "-": -1}
 

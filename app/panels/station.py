@@ -9,9 +9,10 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from app.panels.base import Panel
-from app.state import StudioError
 from cadpath.options import UNITS
+
+from ..state import StudioError
+from .base import Panel
 
 KINDS = ("part", "frame", "path")
 WORLD = "(world)"

@@ -8,10 +8,11 @@ from typing import Any
 import numpy as np
 import viser.uplot as uplot
 
-from app.panels.base import Panel
-from app.state import COLOR_MODES
 from cadpath.path.kinds import KINDS
 from cadpath.path.tables import table1_sections, table2_sections
+
+from ..state import COLOR_MODES
+from .base import Panel
 
 REASON_HELP = (
     "**ok** green · **unreachable** red · **joint limit** orange · **singular** yellow · "

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from app.panels.base import Panel
+from .base import Panel
 
 #: Direction from the look-at point to the camera, and the camera's up, per standard view.
 VIEWS = {

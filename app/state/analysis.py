@@ -10,9 +10,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from app.state.document import DocumentState, StudioError
 from cadpath.checks import FloatArray
 from cadpath.options import CONTROLLERS
+
+from .document import DocumentState, StudioError
 
 
 class Analysis(DocumentState):

@@ -14,13 +14,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from app.state.document import DocumentState, TextOf
 from cadpath.path.circle import circle_from_points
 from cadpath.path.deviation import segment_deviation
 from cadpath.path.kinds import kind_of
 from cadpath.path.targets import Targets
 from cadpath.project import Project
 from cadpath.project.schema import PathDoc
+
+from .document import DocumentState, TextOf
 
 #: Results kept per cache (paths of the current version and of recent undo steps).
 CACHE_SIZE = 512

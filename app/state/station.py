@@ -11,14 +11,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.state.document import DocumentState, StudioError
-from app.state.picking import _free_name
 from cadpath.cell import MESH_FORMATS, CellError, load_mesh
 from cadpath.cell.meshes import STEP_FORMATS
 from cadpath.errors import CadpathError
 from cadpath.options import MODELS, ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES, UNITS
 from cadpath.project import ProjectDoc
 from cadpath.project.schema import CellPartDoc, PathDoc
+
+from .document import DocumentState, StudioError
+from .picking import _free_name
 
 #: Largest mesh upload [bytes].
 MAX_UPLOAD = 50 * 1024 * 1024

@@ -10,13 +10,14 @@ import shutil
 import tempfile
 from pathlib import Path as FilePath
 
-from app.state.analysis import Analysis
-from app.state.document import DocumentState, StudioError
-from app.state.picking import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES, Pick, Picking
-from app.state.results import Derived, Results
-from app.state.station import MAX_UPLOAD, Station
 from cadpath.options import PROJECTIONS
 from cadpath.project import Project
+
+from .analysis import Analysis
+from .document import DocumentState, StudioError
+from .picking import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES, Pick, Picking
+from .results import Derived, Results
+from .station import MAX_UPLOAD, Station
 
 #: The recovery file of the bundled demo's copy, in the folder it is saved into (the working folder).
 DEMO_RECOVERY = "cadpath-demo.recovery.json"
