@@ -144,12 +144,11 @@ def _cmd_time(args: argparse.Namespace) -> int:
     print(
         f"the path by a trapezoid estimate: {estimate:.3f} s (the timed path takes {cycle.path.duration / estimate:.2f}x)"
     )
-    stretches = cycle.path.slow_stretches()
-    if not stretches:
+    slowdowns = cycle.path.slowdowns()
+    if not [d for d in slowdowns if d.where == "path"]:
         print(f"the robot holds {args.speed_mm_s:g} mm/s wherever it is not starting or stopping")
-    for a, b, what in stretches:
-        low = float(np.min(cycle.path.tcp_speed[a : b + 1])) * 1e3
-        print(f"  targets {a}-{b}: slower than asked, down to {low:.1f} mm/s, held back by {what}")
+    for d in slowdowns:
+        print(f"  {d.describe(speed)}")
     return 0
 
 

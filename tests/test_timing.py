@@ -284,3 +284,30 @@ def test_the_cycle_time_times_the_joint_moves_the_program_writes(fmt):
     assert dict(cycle.parts)["joint move to the approach"] == pytest.approx(expected, rel=1e-3)
     fastest = cycle_time(project.robot(), targets, speed=0.05, accel=0.5, report=report, home=home)
     assert dict(fastest.parts)["joint move to the approach"] < 0.5 * expected  # the arm could go faster
+
+
+def test_the_slowdowns_cover_every_slow_target_with_its_real_minimum_and_limits():
+    targets, report = _line(0.112)
+    v, a = 0.25, 2.0
+    timing = plan_timing(ROBOT, targets, speed=v, accel=a, report=report)
+    slowdowns = timing.slowdowns()
+    covered = np.zeros(len(targets), dtype=bool)
+    for d in slowdowns:
+        assert not covered[d.first : d.last + 1].any()
+        covered[d.first : d.last + 1] = True
+        assert d.min_speed <= float(np.min(timing.tcp_speed[d.first : d.last + 1])) + 1e-12
+        assert set(timing.limiting[d.first : d.last + 1]) == set(d.limits)
+        assert d.first <= d.at <= d.last or d.where == "path"
+    # every target slower than 95 % of the asked speed is in one, and no other
+    np.testing.assert_array_equal(covered, timing.tcp_speed < 0.95 * v)
+    assert slowdowns[0].where == "start" and slowdowns[-1].where == "stop"
+    inner = [d for d in slowdowns if d.where == "path"]
+    assert inner and any("joint 1" in " ".join(d.limits) for d in inner)
+    # the reported minimum is the grid's, which can be lower than at any target
+    d = min(inner, key=lambda d: d.min_speed)
+    lo, hi = timing.s[max(d.first - 1, 0)], timing.s[d.last + 1]
+    inside = (timing.grid_s >= lo) & (timing.grid_s <= hi)
+    assert d.min_speed == pytest.approx(
+        min(float(np.min(timing.grid_sd[inside])), float(np.min(timing.tcp_speed[d.first : d.last + 1])))
+    )
+    assert "down to" in d.describe(v) and "mm/s" in d.describe(v)

@@ -219,6 +219,8 @@ class OptimisePanel(Panel):
 
 #: Frames of a playback kept as (server clock [s], program time [s]) for checking its rate.
 PLAYBACK_LOG = 10_000
+#: Slow stretches listed in the Timing summary (the CLI lists them all).
+MAX_SLOWDOWNS = 20
 
 
 class TimingPanel(Panel):
@@ -274,14 +276,13 @@ class TimingPanel(Panel):
             "",
         ]
         lines += [f"- {part}: {t:.3f} s" for part, t in cycle.parts]
-        stretches = path.slow_stretches()
-        if stretches:
-            lines.append("")
-            lines.append("Slower than asked (red on the path):")
-            for a, b, what in stretches[:8]:
-                low = float(np.min(path.tcp_speed[a : b + 1])) * 1e3
-                lines.append(f"- targets {a}-{b}: down to {low:.1f} mm/s, held back by {what}")
-        else:
+        slowdowns = path.slowdowns()
+        lines.append("")
+        lines.append(f"Slower than {speed * 1e3:g} mm/s (red on the path), every stretch:")
+        lines += [f"- {d.describe(speed)}" for d in slowdowns[:MAX_SLOWDOWNS]]
+        if len(slowdowns) > MAX_SLOWDOWNS:
+            lines.append(f"- and {len(slowdowns) - MAX_SLOWDOWNS} more (`cadpath time` lists them all)")
+        if not [d for d in slowdowns if d.where == "path"]:
             lines.append(f"\nThe robot holds {speed * 1e3:g} mm/s wherever it is not starting or stopping.")
         self.time_md.content = "\n".join(lines)
         t = path.t
@@ -291,8 +292,9 @@ class TimingPanel(Panel):
         self.timeline.max = max(0.01, round(path.duration, 2))
         self.timeline.value = 0.0
         slow = np.zeros(len(t), dtype=bool)
-        for a, b, _ in stretches:
-            slow[a : b + 1] = True
+        for d in slowdowns:
+            if d.where == "path":
+                slow[d.first : d.last + 1] = True
         targets = self.state.project.targets(name)
         pts = targets.positions[slow] if slow.any() else np.zeros((0, 3))
         self.studio.server.scene.add_point_cloud(

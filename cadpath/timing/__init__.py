@@ -2,11 +2,12 @@
 
 from cadpath.timing.cycle import CycleTime, JointMoves, cycle_time, joint_move_time, programmed_joint_move_time
 from cadpath.timing.limits import default_limits
-from cadpath.timing.plan import Timing, TimingError, plan_timing, trapezoid_estimate
+from cadpath.timing.plan import Slowdown, Timing, TimingError, plan_timing, trapezoid_estimate
 
 __all__ = [
     "CycleTime",
     "JointMoves",
+    "Slowdown",
     "Timing",
     "TimingError",
     "cycle_time",

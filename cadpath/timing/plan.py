@@ -52,6 +52,36 @@ DENSE_TOLERANCE = 1e-4
 _CHECK_BLOCK = 20_000
 
 
+@dataclass(frozen=True)
+class Slowdown:
+    """A run of targets where the TCP moves slower than asked (see :meth:`Timing.slowdowns`)."""
+
+    first: int
+    """First target of the run."""
+    last: int
+    """Last target of the run."""
+    min_speed: float
+    """The lowest TCP speed anywhere in the run [m/s]: on the timing's fine grid between its
+    first and last target, not only at the targets."""
+    at: int
+    """The target nearest where that lowest speed is."""
+    limits: tuple[str, ...]
+    """Everything that holds the speed in the run, in the order met ("joint 4 acceleration",
+    "tcp acceleration"...)."""
+    where: str
+    """"start" (from rest at the first target), "stop" (to rest at the last) or "path"."""
+
+    def describe(self, speed: float) -> str:
+        """One line for a summary, in mm/s: what the user reads beside the speed plot."""
+        limits = ", then ".join(name.replace("tcp", "TCP") for name in self.limits)
+        span = f"target {self.first}" if self.first == self.last else f"targets {self.first}-{self.last}"
+        if self.where == "start":
+            return f"{span}: starting from rest up to {speed * 1e3:g} mm/s, held back by {limits}"
+        if self.where == "stop":
+            return f"{span}: stopping from {speed * 1e3:g} mm/s to rest, held back by {limits}"
+        return f"{span}: down to {self.min_speed * 1e3:.1f} mm/s (at target {self.at}), held back by {limits}"
+
+
 class TimingError(CadpathError, ValueError):
     """Timing that cannot be computed: bad limits, an unreachable path, an infeasible problem."""
 
@@ -91,6 +121,35 @@ class Timing:
     def duration(self) -> float:
         """Time from the first target to the last [s]."""
         return float(self.t[-1]) if len(self.t) else 0.0
+
+    def slowdowns(self, fraction: float = 0.95) -> list[Slowdown]:
+        """Every run of targets where the TCP moves slower than ``fraction`` of the asked speed,
+        the start and stop ramps included, each with its real minimum speed (on the fine grid)
+        and every limit that holds it back."""
+        slow = self.tcp_speed < fraction * self.speed
+        out: list[Slowdown] = []
+        n, i = len(slow), 0
+        while i < n:
+            if not slow[i]:
+                i += 1
+                continue
+            j = i
+            while j + 1 < n and slow[j + 1]:
+                j += 1
+            limits = tuple(dict.fromkeys(self.limiting[i : j + 1]))
+            where = "start" if i == 0 else "stop" if j == n - 1 else "path"
+            low, at = float(np.min(self.tcp_speed[i : j + 1])), i + int(np.argmin(self.tcp_speed[i : j + 1]))
+            if len(self.grid_s) and where == "path":  # between the targets too (the first/last reach 0)
+                lo, hi = self.s[max(i - 1, 0)], self.s[min(j + 1, n - 1)]
+                inside = (self.grid_s >= lo) & (self.grid_s <= hi)
+                if inside.any():
+                    k = int(np.argmin(np.where(inside, self.grid_sd, np.inf)))
+                    if self.grid_sd[k] < low:
+                        low = float(self.grid_sd[k])
+                        at = int(np.argmin(np.abs(self.s - self.grid_s[k])))
+            out.append(Slowdown(i, j, low, at, limits, where))
+            i = j + 1
+        return out
 
     def slow_stretches(self, fraction: float = 0.95) -> list[tuple[int, int, str]]:
         """Runs of targets ``(first, last, what limits)`` where the TCP moves slower than
