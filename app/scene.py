@@ -14,6 +14,8 @@ from .state.colors import REASON_COLORS
 
 #: Most orientation triads drawn per path; more targets are subsampled evenly.
 MAX_TRIADS = 250
+#: Colours of the picks in progress, one per browser tab picking (none is a triad axis's red).
+TAB_COLORS = [(255, 120, 0), (0, 160, 160), (150, 60, 200), (120, 90, 40)]
 PART_COLORS = [(160, 160, 165), (90, 100, 120), (196, 150, 96), (120, 160, 200), (180, 120, 120)]
 
 
@@ -52,6 +54,13 @@ class SceneView:
         """What each path's drawing shows (content, colouring, report, approach): redrawn when it changes."""
         self.highlight_key: Any = None
         self.highlight_nodes: list[Any] = []
+        self.show_names = False
+        """Labels with the names of the parts and paths (View: Names); the frames are always named."""
+        self.names_key: Any = None
+        self.name_nodes: list[Any] = []
+        self.show_robot = True
+        """The robot, its tool and TCP triad are drawn (View: Robot)."""
+        self.tool_nodes: list[Any] = []
         scene = server.scene
         scene.configure_environment_map(None)
         scene.configure_default_lights(enabled=True, cast_shadow=False)  # shadows double the render cost
@@ -132,12 +141,12 @@ class SceneView:
             )
             # the label is a child of the frame node and goes when the frame is removed
             self.server.scene.add_label(f"/frames/{f.name}/label", f.name, position=(0.0, 0.0, 0.02))
-        for t, (_owner, picks) in enumerate(sorted(self.state.picks.items())):
-            for i, p in enumerate(picks):  # numbered; they go when the action is done or refused
-                node = self.server.scene.add_icosphere(
-                    f"/pending/{t}_{i}", radius=0.004, color=(255, 60, 60), position=p.point
-                )
-                self.server.scene.add_label(f"/pending/{t}_{i}/label", str(i + 1), position=(0.0, 0.0, 0.012))
+        for t, (owner, picks) in enumerate(sorted(self.state.picks.items())):
+            tab = self.state.session(owner).label
+            rgb = TAB_COLORS[(ord(tab[-1]) - ord("A")) % len(TAB_COLORS) if tab else 0]
+            for i, p in enumerate(picks):  # "A1", "A2" in tab A; they go when the action is done or refused
+                node = self.server.scene.add_icosphere(f"/pending/{t}_{i}", radius=0.004, color=rgb, position=p.point)
+                self.server.scene.add_label(f"/pending/{t}_{i}/label", f"{tab}{i + 1}", position=(0.0, 0.0, 0.012))
                 self.frame_nodes.append(node)
 
     # -- paths -------------------------------------------------------------------------------
@@ -276,7 +285,9 @@ class SceneView:
             for frame in self.ghost_frames.values():
                 frame.remove()
             self.ghosts, self.ghost_frames = {}, {}
-            self.robot_frame = self.server.scene.add_frame("/robot", wxyz=wxyz, position=pos, show_axes=False)
+            self.robot_frame = self.server.scene.add_frame(
+                "/robot", wxyz=wxyz, position=pos, show_axes=False, visible=self.show_robot
+            )
             self.urdf = _load_urdf(self.server, r.model)
             self.robot_key = key
         self.robot_frame.wxyz, self.robot_frame.position = wxyz, pos
@@ -296,7 +307,7 @@ class SceneView:
             if reason not in self.ghosts:
                 rgb = REASON_COLORS.get(reason, (200, 0, 0))
                 self.ghost_frames[reason] = self.server.scene.add_frame(
-                    f"/ghost_{reason}", wxyz=wxyz, position=pos, show_axes=False
+                    f"/ghost_{reason}", wxyz=wxyz, position=pos, show_axes=False, visible=self.show_robot
                 )
                 self.ghosts[reason] = _load_urdf(
                     self.server, r.model, f"/ghost_{reason}", (rgb[0] / 255, rgb[1] / 255, rgb[2] / 255, 0.45)
@@ -320,16 +331,20 @@ class SceneView:
         if length > 1e-3:
             rot = rotations_from_approach(offset[None] / length, np.array([[1.0, 0.0, 0.0]]))  # a cylinder: any x
             wxyz = quaternions_from_matrices(rot)[0]
-            self.server.scene.add_cylinder(
+            tool = self.server.scene.add_cylinder(
                 "/tool",
                 radius=0.008,
                 height=length,
                 color=(200, 60, 60),
                 wxyz=wxyz,
                 position=flange[:3, 3] + offset / 2,
+                visible=self.show_robot,
             )
         twxyz, tpos = _wxyz_pos(tcp)
-        self.server.scene.add_frame("/tcp", wxyz=twxyz, position=tpos, axes_length=0.025, axes_radius=0.0015)
+        tcp_node = self.server.scene.add_frame(
+            "/tcp", wxyz=twxyz, position=tpos, axes_length=0.025, axes_radius=0.0015, visible=self.show_robot
+        )
+        self.tool_nodes = [tcp_node] + ([tool] if length > 1e-3 else [])
 
     # -- the station tree's selection ------------------------------------------------------------
 
@@ -403,6 +418,42 @@ class SceneView:
         self.draw_frames()
         self.draw_paths()
         self.draw_picked_edges()
+        self.draw_names()
+
+    # -- view settings -----------------------------------------------------------------------
+
+    def draw_names(self) -> None:
+        """The parts' names over their tops and each path's name at its first target, when
+        :attr:`show_names` (redrawn only when what they show changes)."""
+        labels: list[tuple[str, str, np.ndarray]] = []
+        if self.show_names:
+            meshes = self.state.project.cell().world_meshes()
+            for part in self.state.doc.cell:
+                if part.name in self.state.hidden or part.name not in meshes:
+                    continue
+                lo, hi = np.asarray(meshes[part.name].bounds)
+                labels.append(("part", part.name, np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 0.01])))
+            for path in self.state.doc.paths:
+                d = self.state.derived(path.name) if path.segments else None
+                if d is not None:
+                    labels.append(("path", path.name, d.targets.positions[0] + np.array([0.0, 0.0, 0.02])))
+        key = [(k, n, tuple(np.round(p, 5))) for k, n, p in labels]
+        if key == self.names_key:
+            return
+        self.names_key = key
+        for node in self.name_nodes:
+            node.remove()
+        self.name_nodes = [
+            self.server.scene.add_label(f"/names/{kind}/{name}", name if kind == "part" else f"path {name}", position=p)
+            for kind, name, p in labels
+        ]
+
+    def set_robot_visible(self, visible: bool) -> None:
+        """Show or hide the robot with its tool, TCP triad and failure ghosts."""
+        self.show_robot = visible
+        for node in [self.robot_frame, *self.ghost_frames.values(), *self.tool_nodes]:
+            if node is not None and node.visible != visible:
+                node.visible = visible
 
     def draw_picked_edges(self) -> None:
         """The B-rep edges the selected path follows, highlighted."""

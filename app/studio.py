@@ -25,6 +25,7 @@ from cadpath.errors import CadpathError
 from .access import limit_uploads, policy_for, serve_guarded
 from .panels.analysis import OptimisePanel, SimulatePanel, TimingPanel
 from .panels.build import BuildPanel
+from .panels.edit import EditPanel
 from .panels.export import ExportPanel
 from .panels.files import FilesPanel
 from .panels.robot import RobotPanel
@@ -58,27 +59,38 @@ class Studio:
         self.view.on_part_moved = self._on_part_moved
         gui = self.server.gui
         self.status = gui.add_markdown("**Status:** Ready.")
+        self.station_md = gui.add_markdown("")
+        """The station summary: every path and the moves between them, checked after any change."""
+        self.edit = EditPanel(self)
         self.view_panel = ViewPanel(self)
         tabs = gui.add_tab_group()
-        with tabs.add_tab("Build"):
+        self.tab_handles: dict[str, Any] = {}
+        """The tab handles by label (a browser tab's own widgets are added inside them)."""
+
+        def tab(label: str) -> Any:
+            self.tab_handles[label] = tabs.add_tab(label)
+            return self.tab_handles[label]
+
+        with tab("Build"):
             self.build = BuildPanel(self)
-        with tabs.add_tab("Station"):
+        with tab("Station"):
             self.station = StationPanel(self)
-        with tabs.add_tab("Targets"):
+        with tab("Targets"):
             self.targets = TargetsPanel(self)
-        with tabs.add_tab("Robot"):
+        with tab("Robot"):
             self.robot = RobotPanel(self)
-        with tabs.add_tab("Optimise"):
+        with tab("Optimise"):
             self.optimise = OptimisePanel(self)
-        with tabs.add_tab("Timing"):
+        with tab("Timing"):
             self.timing = TimingPanel(self)
-        with tabs.add_tab("Simulate"):
+        with tab("Simulate"):
             self.simulate = SimulatePanel(self)
-        with tabs.add_tab("Export"):
+        with tab("Export"):
             self.export = ExportPanel(self)
-        with tabs.add_tab("File"):
+        with tab("File"):
             self.files = FilesPanel(self)
         self.panels = (
+            self.edit,
             self.build,
             self.station,
             self.targets,
@@ -95,6 +107,7 @@ class Studio:
             self.refresh()
         self.view_panel.set_initial_camera()
         self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
 
     def url(self) -> str:
         """The address to open, with the access token when one is needed."""
@@ -109,7 +122,20 @@ class Studio:
         self.notify(client, "Refused", message, "red")
 
     def _on_connect(self, client: Any) -> None:
+        with self.state.lock:
+            self.state.session(str(client.client_id))  # named in the order the tabs come
+            self.build.add_tab(client)
+            with self.state.as_tab(str(client.client_id)):
+                self.build.tabs[str(client.client_id)].refresh()
         self.files.offer_recovery(client)
+
+    def _on_disconnect(self, client: Any) -> None:
+        with self.state.lock:
+            owner = str(client.client_id)
+            self.build.remove_tab(owner)
+            self.state.end_session(owner)
+            self.state._clear_picks(owner)
+            self.view.draw_frames()
 
     # -- errors become notifications -----------------------------------------------------------
 
@@ -141,7 +167,7 @@ class Studio:
                 # one callback at a time owns the document, its derived results and the scene:
                 # viser runs callbacks on a thread pool, and the cell's spatial index is not
                 # thread-safe
-                with self.state.lock:
+                with self.state.lock, self.state.as_tab(_owner(client)):
                     return fn(event, *args)
             except Exception as err:  # keep the studio alive; the document is untouched
                 self.report(err, client)
@@ -164,6 +190,14 @@ class Studio:
 
         return wrapper
 
+    def _station_summary(self) -> None:
+        try:
+            text = station_markdown(self.state.station_check())
+        except CadpathError as err:
+            text = f"**Station:** not checked: {err}"
+        if self.station_md.content != text:
+            self.station_md.content = text
+
     def set_status(self, text: str) -> None:
         self.status_text = text
         self.status.content = f"**Status:** {text}"
@@ -177,7 +211,7 @@ class Studio:
 
     def _on_mesh_click(self, event: Any) -> None:
         client = getattr(event, "client", None)
-        owner = str(client.client_id) if client is not None else ""
+        owner = _owner(client)
         message = self.state.pick_ray(np.asarray(event.ray_origin), np.asarray(event.ray_direction), owner)
         self.set_status(message)
         if self.state.pick_warning:
@@ -230,10 +264,26 @@ class Studio:
         name = self.state.selected_path
         if name is not None and self.robot.auto_check.value and self.state.derived(name) is not None:
             self.state.reach(name)
+        self._station_summary()
         self.view.redraw()
         for panel in self.panels:  # refresh first: what a bound field reads may change there (the Station item)
             panel.refresh()
             panel.sync()
+
+
+def station_markdown(check: Any) -> str:
+    """The station summary shown above the tabs."""
+    if not check.paths:
+        return "**Station:** no path with segments yet."
+    head = "all reachable, collision-free" if check.ok else "**needs attention**"
+    rows = [f"- {'✓' if p.ok else '✗'} {line}" for p, line in zip(check.paths, check.lines(), strict=False)]
+    rows += [f"- {'✗' if 'collides' in line else '✓'} {line}" for line in check.lines()[len(check.paths) :]]
+    return f"**Station:** {head}  \n" + "\n".join(rows)
+
+
+def _owner(client: Any) -> str:
+    """The state's owner id of a browser tab ("" without one: the library)."""
+    return str(client.client_id) if client is not None else ""
 
 
 def run_studio(

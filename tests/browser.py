@@ -132,3 +132,10 @@ def project_to_pixel(page: Any, studio: Any, name: str, point: Any) -> tuple[flo
 def choose(page: Any, label: str, option: str) -> None:
     page.get_by_label(label, exact=True).click()
     page.get_by_role("option", name=option, exact=True).click()
+
+
+def tab_session(studio: Any, page_index: int = -1) -> Any:
+    """The state's session (mode, path, picks' label) of a connected browser tab: by default the
+    last one to connect."""
+    clients = sorted(studio.server.get_clients())
+    return studio.state.session(str(clients[page_index]))

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from .browser import choose, look, open_page, project_to_pixel, screenshot, wait_for, wait_frames
+from .browser import choose, look, open_page, project_to_pixel, screenshot, tab_session, wait_for, wait_frames
 from .program_parsers import parse_urscript
 
 
@@ -32,7 +32,7 @@ def test_build_linear_segment_by_clicking(page, studio):
     wait_for(lambda: "path1" in studio.state.path_names(), what="the new path")
     page.get_by_role("tab", name="Build").click()
     choose(page, "Mode", "Linear")
-    wait_for(lambda: studio.state.mode == "linear", what="linear mode")
+    wait_for(lambda: tab_session(studio).mode == "linear", what="linear mode")
     for i, xy in enumerate([(0.34, 0.05), (0.40, 0.05)]):
         z = studio.state.project.cell().pick([xy[0], xy[1], 0.5], [0, 0, -1]).point[2]
         x, y = project_to_pixel(page, studio, f"/test/p{i}", (xy[0], xy[1], z))
@@ -218,7 +218,7 @@ def test_an_edge_click_on_the_step_part_builds_an_exact_path(page, studio):
     name = studio.state.selected_path
     page.get_by_role("tab", name="Build").click()
     choose(page, "Mode", "Edge (STEP part)")
-    wait_for(lambda: studio.state.mode == "edge", what="edge mode")
+    wait_for(lambda: tab_session(studio).mode == "edge", what="edge mode")
     look(page, studio, (0.21, 0.52, 0.30), (0.21, 0.225, 0.0))  # down at the plate, from beyond it
     # click on the top face 2 mm outside the hole's rim
     local = hole.center + np.array([hole.radius + 0.002, 0.0, 0.0])

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from cadpath.studio.panels.view import fit_camera
+from cadpath.studio.panels.view import MIN_RADIUS, PANEL_PX, fit_camera
 from cadpath.studio.state import StudioState
 from cadpath.studio.studio import Studio
 
 from cadpath.demo import demo_project
 
-from .browser import choose, free_port, open_page, project_to_pixel, screenshot, wait_for
+from .browser import choose, free_port, look, open_page, project_to_pixel, screenshot, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -36,10 +36,21 @@ def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
     a = project_to_pixel(page, studio, "/test/lo", d.min(axis=0))
     b = project_to_pixel(page, studio, "/test/hi", d.max(axis=0))
     assert np.hypot(a[0] - b[0], a[1] - b[1]) > 250, "the path spans under 250 of the 1400 pixels"  # 40 before
-    page.get_by_role("button", name="Top", exact=True).click()
-    wait_for(lambda: "view fitted to the selection" in studio.status_text, what="the fit")
+    # the Selection row's Top (the Cell row comes first)
+    page.get_by_role("button", name="Top", exact=True).nth(1).click()
+    wait_for(lambda: "view: the selection from the top" in studio.status_text, what="the fit")
     client = next(iter(studio.server.get_clients().values()))
-    position, look_at = fit_camera(d.min(axis=0), d.max(axis=0), (0, 0, 1), float(client.camera.fov))
+    width, height = client.camera.image_width, client.camera.image_height
+    position, look_at = fit_camera(
+        d.min(axis=0),
+        d.max(axis=0),
+        (0, 0, 1),
+        float(client.camera.fov),
+        aspect=width / height,
+        covered=PANEL_PX / width,
+        up=(0, 1, 0),
+        min_radius=MIN_RADIUS,
+    )
     try:
         wait_for(lambda: np.allclose(client.camera.look_at, look_at, atol=1e-3), what="the camera")
     except AssertionError:
@@ -63,8 +74,24 @@ def test_the_camera_opens_on_the_selected_path_and_fits_on_demand(page, studio):
     wait_for(lambda: camera_offset() < 1e-3, what="the browser's camera at the fitted position")
     page.mouse.move(5, 450)
     screenshot(page, "21_top_view_fitted.png")
-    page.get_by_role("button", name="Cell", exact=True).click()
-    wait_for(lambda: "view fitted to the cell" in studio.status_text, what="the fit to the cell")
+    # the path lies in the part of the view the panel leaves free, not under the panel
+    panel_left = page.evaluate("() => document.querySelector('[role=tablist]').getBoundingClientRect().left")
+    for k, p in enumerate((d.min(axis=0), d.max(axis=0), d.mean(axis=0))):
+        x, y = project_to_pixel(page, studio, f"/test/sel{k}", p)
+        assert 0 < x < panel_left and 0 < y < 900, (
+            f"a corner of the path is at pixel {x:.0f}, the panel starts at {panel_left:.0f}"
+        )
+
+    # the Cell row: the whole cell from the top, every corner of its box clear of the panel
+    page.get_by_role("button", name="Top", exact=True).nth(0).click()
+    wait_for(lambda: "view: the cell from the top" in studio.status_text, what="the fit to the cell")
+    lo, hi = studio.state.project.cell().bounds
+    wait_for(lambda: not np.allclose(client.camera.look_at, look_at, atol=1e-3), what="the camera to move")
+    look(page, studio, client.camera.position, client.camera.look_at)
+    for k, corner in enumerate([(x, y, hi[2]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]):
+        x, y = project_to_pixel(page, studio, f"/test/cell{k}", corner)
+        assert 0 < x < panel_left and 0 < y < 900, f"cell corner {corner} at pixel ({x:.0f}, {y:.0f})"
+    screenshot(page, "22_cell_from_the_top.png")
 
 
 def test_a_typed_value_is_one_undo_step_and_undo_shows_in_the_field(page, studio):

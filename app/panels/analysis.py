@@ -85,7 +85,10 @@ class OptimisePanel(Panel):
         self.opt_apply = gui.add_button("Apply to the path")
         self.opt_md = gui.add_markdown("Not run yet.")
         self.opt_map = gui.add_image(np.full((8, 8, 3), 255, dtype=np.uint8), format="png")
-        gui.add_markdown("**Base placement**: where to put the robot (z up, at its height) for this path.")
+        gui.add_markdown("**Base placement**: where to put the robot (z up, at its height) for the paths weighed.")
+        self.base_weigh = gui.add_dropdown(
+            "Weigh", WEIGHINGS, initial_value=WEIGHINGS[0], hint="every path with segments, or the selected one"
+        )
         self.base_x = gui.add_vector2("Base x from, to (mm)", initial_value=(-300.0, 300.0), step=10.0)
         self.base_y = gui.add_vector2("Base y from, to (mm)", initial_value=(-300.0, 300.0), step=10.0)
         self.base_yaw_range = gui.add_vector2("Base yaw from, to (deg)", initial_value=(-180.0, 180.0), step=5.0)
@@ -168,18 +171,26 @@ class OptimisePanel(Panel):
 
     def _on_place_base(self, event: Any) -> None:
         with self.state.lock:
-            name = self.studio.selected()
-            before = self.state.reach(name)
+            if self.base_weigh.value == WEIGHINGS[0]:
+                names = [p.name for p in self.state.doc.paths if p.segments]
+                if not names:
+                    raise StudioError("no path has segments to weigh; build one first (Build tab)")
+            else:
+                names = [self.studio.selected()]
+            reports = [self.state.reach(n) for n in names]
+            total = sum(len(r) for r in reports)
+            before = sum(int(r.ok.sum()) for r in reports) / total if total else 0.0
         x = tuple(v / 1e3 for v in self.base_x.value)
         y = tuple(v / 1e3 for v in self.base_y.value)
-        self.studio.set_status(f"searching the base placement for {name!r}")
+        what = ", ".join(repr(n) for n in names)
+        self.studio.set_status(f"searching the base placement for {what}")
         result = self.state.place_base(
-            name, x=x, y=y, yaw_deg=tuple(self.base_yaw_range.value), on_progress=self._progress
+            names, x=x, y=y, yaw_deg=tuple(self.base_yaw_range.value), on_progress=self._progress
         )
         with self.state.lock:
-            self._show_base(name, before, result)
+            self._show_base(what, before, result)
 
-    def _show_base(self, name: str, before: Any, result: Any) -> None:
+    def _show_base(self, name: str, before: float, result: Any) -> None:
         heat = result.heat
         z = float(self.state.project.robot().base[2, 3]) + 0.002
         step = min(np.ptp(heat[:, 0]), np.ptp(heat[:, 1])) / max(1.0, np.sqrt(len(heat)) - 1.0) or 0.05
@@ -196,14 +207,12 @@ class OptimisePanel(Panel):
             axes_radius=0.004,
         )
         self.base_md.content = (
-            f"**{name}**: reachable {before.fraction * 100:.1f} % from here, **{result.report.fraction * 100:.1f} %** "
+            f"**{name}**: reachable {before * 100:.1f} % from here, **{result.fraction * 100:.1f} %** "
             f"from x {result.x * 1e3:.0f} mm, y {result.y * 1e3:.0f} mm, yaw {result.yaw_deg:.1f} deg "
             f"({result.evaluated} placements checked).  \nFloor map: the best reachable share over the yaws at each "
             "point, red 0 % to green 100 %; the axes mark the best placement. *Move the robot there* applies it (undoable)."
         )
-        self.studio.set_status(
-            f"base placement for {name!r}: {before.fraction * 100:.1f} % -> {result.report.fraction * 100:.1f} %"
-        )
+        self.studio.set_status(f"base placement for {name}: {before * 100:.1f} % -> {result.fraction * 100:.1f} %")
 
     def _on_apply_base(self, event: Any) -> None:
         self.state.apply_base()
@@ -217,6 +226,8 @@ class OptimisePanel(Panel):
         self.studio.set_status("applied the optimised tool rotation")
 
 
+#: What the base placement weighs.
+WEIGHINGS = ("all paths", "the selected path")
 #: Frames of a playback kept as (server clock [s], program time [s]) for checking its rate.
 PLAYBACK_LOG = 10_000
 #: Slow stretches listed in the Timing summary (the CLI lists them all).

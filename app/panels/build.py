@@ -1,5 +1,5 @@
-"""The Build tab: the build mode and its help, the settings of new segments (and of the selected
-path's), undo and redo."""
+"""The Build tab: each browser tab's own path to build on, build mode and help (made per tab when it
+connects), the settings of new segments (and of the selected path's), undo and redo."""
 
 from __future__ import annotations
 
@@ -16,28 +16,19 @@ class BuildPanel(Panel):
     def __init__(self, studio: Any) -> None:
         super().__init__(studio)
         gui, g, state = studio.server.gui, studio.guard, self.state
-        self.mode = gui.add_dropdown("Mode", tuple(MODE_LABELS[m] for m in MODES), initial_value=MODE_LABELS["off"])
-
-        @self.mode.on_update
-        @g
-        def _(event: Any) -> None:
-            mode = next(m for m in MODES if MODE_LABELS[m] == self.mode.value)
-            if mode != state.mode:
-                state.set_mode(mode)
-                self.studio.set_status(f"mode: {MODE_LABELS[mode]}" + ("" if mode == "off" else "; click on the cell"))
-
-        self.help = gui.add_markdown("")
+        self.tabs: dict[str, TabControls] = {}
+        """Each connected browser tab's own controls, by its owner id."""
         first = self._first_segment
         # no min or max on the typed fields: the state refuses a bad value with the reason
         self.step_mm = self.bind(
             gui.add_number("Step k (mm)", initial_value=state.step * 1e3, step=0.1),
             lambda: (first("step") or state.step) * 1e3,
-            lambda v: self._set("step k", step=float(v) / 1e3),
+            lambda v: self._set("step k", f"{float(v):g} mm", step=float(v) / 1e3),
         )
         self.tolerance_mm = self.bind(
             gui.add_number("Chord tolerance (mm)", initial_value=0.0, step=0.001, hint="0: the step k alone"),
             lambda: (first("tolerance", missing=state.tolerance) or 0.0) * 1e3,
-            lambda v: self._set("chord tolerance", tolerance=float(v) / 1e3),
+            lambda v: self._set("chord tolerance", f"{float(v):g} mm", tolerance=float(v) / 1e3),
         )
         self.spacing = self.bind(
             gui.add_dropdown("Spacing", SPACINGS, initial_value=state.spacing),
@@ -68,19 +59,6 @@ class BuildPanel(Panel):
         for key, label in (("lead_deg", "Lead (deg)"), ("tilt_deg", "Tilt (deg)"), ("spin_deg", "Spin (deg)")):
             handle = self.bind(gui.add_number(label, initial_value=0.0, step=1.0), *self._angle_field(key))
             setattr(self, key.replace("_deg", ""), handle)
-        self.undo = gui.add_button("Undo")
-        self.redo = gui.add_button("Redo")
-
-        @self.undo.on_click
-        @g
-        def _(event: Any) -> None:
-            self.studio.set_status(f"Undo: {state.undo()}")
-
-        @self.redo.on_click
-        @g
-        def _(event: Any) -> None:
-            self.studio.set_status(f"Redo: {state.redo()}")
-
         cancel = gui.add_button("Cancel picks")
 
         @cancel.on_click
@@ -103,7 +81,7 @@ class BuildPanel(Panel):
             return self._first_segment(key, missing=self.state.process.get(key, 0.0)) or 0.0
 
         def write(value: Any) -> str:
-            return self._set(key.replace("_deg", ""), process={key: float(value)})
+            return self._set(key.replace("_deg", ""), f"{float(value):g} deg", process={key: float(value)})
 
         return read, write
 
@@ -115,26 +93,32 @@ class BuildPanel(Panel):
         segments = self.state._path(self.state.doc, name).segments
         return getattr(segments[0], key) if segments else missing
 
-    def _set(self, what: str, **options: Any) -> str:
+    def _set(self, what: str, shown: str | None = None, **options: Any) -> str:
+        """Apply a setting; the status says it in the field's own units (``shown``)."""
         self.state.set_segment_options(**options)
         (value,) = options.values()
         if isinstance(value, dict):
             (value,) = value.values()
         where = f" (and path {self.state.selected_path!r})" if self.state.selected_path else ""
-        return (
-            f"{what} set to {value:g} for new segments{where}"
-            if isinstance(value, float)
-            else (f"{what} set to {value} for new segments{where}")
-        )
+        return f"{what} set to {shown if shown is not None else value} for new segments{where}"
+
+    def add_tab(self, client: Any) -> None:
+        """The controls of a newly connected browser tab, at the top of the Build tab."""
+        owner = str(client.client_id)
+        self.tabs[owner] = TabControls(self, client, owner, float(self.step_mm.order))
+
+    def remove_tab(self, owner: str) -> None:
+        self.tabs.pop(owner, None)
 
     def refresh(self) -> None:
+        for owner, controls in list(self.tabs.items()):
+            with self.state.as_tab(owner):
+                controls.refresh()
+
+    def help_text(self) -> str:
+        """What the acting tab's mode asks for, with its picks so far."""
         state = self.state
         label = MODE_LABELS[state.mode]
-        if self.mode.value != label:
-            self.mode.value = label
-        undo, redo = state.undo_label(), state.redo_label()
-        self.undo.label = f"Undo: {undo}" if undo else "Undo"
-        self.redo.label = f"Redo: {redo}" if redo else "Redo"
         text = f"**{label}**"
         if state.mode == "frame":
             text += "\n\n" + FRAME_RULES
@@ -150,15 +134,79 @@ class BuildPanel(Panel):
             else:
                 text += f"\n\nClick on a face of a STEP part ({parts}): a new path {state.edge_pick.split(' of')[0]}."
         elif state.mode != "off":
-            picks = {owner: len(p) for owner, p in state.picks.items() if p}
-            done = max(picks.values(), default=0)
-            need = state.picks_needed(next(iter(picks), ""))
+            done = len(state.picks.get(state.acting, []))
+            need = state.picks_needed(state.acting)
             text += f"\n\nPicked {done}; click on a part: {need} more point{'s' if need != 1 else ''}."
             if state.mode != "frame" and state._continues():
-                text += " The segment starts at the end of the selected path."
-            if len(picks) > 1:
-                text += f" ({len(picks)} tabs are picking; each tab's picks are its own.)"
+                text += f" The segment starts at the end of {state.build_path()!r}."
+            others = sum(1 for owner, p in state.picks.items() if p and owner != state.acting)
+            if others:
+                text += (
+                    f" ({others} other tab{'s are' if others > 1 else ' is'} picking; each tab's picks are its own.)"
+                )
         if state.pick_warning:
             text += f"\n\n⚠ {state.pick_warning}"
+        return text
+
+
+class TabControls:
+    """One browser tab's own Build controls: the path its picks build on, its mode and the help.
+    They are that tab's widgets (``client.gui``) inside the shared Build tab."""
+
+    def __init__(self, panel: BuildPanel, client: Any, owner: str, before: float) -> None:
+        self.panel, self.owner, state, g = panel, owner, panel.state, panel.studio.guard
+        gui = client.gui
+        with panel.studio.tab_handles["Build"]:
+            self.title = gui.add_markdown("", order=before - 0.4)
+            self.path = gui.add_dropdown(
+                "Build on", ("(none)",), order=before - 0.3, hint="the path this tab's picks add to"
+            )
+            self.mode = gui.add_dropdown(
+                "Mode", tuple(MODE_LABELS[m] for m in MODES), initial_value=MODE_LABELS["off"], order=before - 0.2
+            )
+            self.help = gui.add_markdown("", order=before - 0.1)
+        self._setting = False
+
+        @self.mode.on_update
+        @g
+        def _(event: Any) -> None:
+            mode = next(m for m in MODES if MODE_LABELS[m] == self.mode.value)
+            if mode != state.mode:
+                state.set_mode(mode)
+                self.panel.studio.set_status(
+                    f"tab {state.session(owner).label}: mode {MODE_LABELS[mode]}"
+                    + ("" if mode == "off" else "; click on the cell")
+                )
+
+        @self.path.on_update
+        @g
+        def _(event: Any) -> None:
+            name = str(self.path.value)
+            if self._setting or name not in state.path_names() or name == state.build_path():
+                return
+            state.select(name)
+            self.panel.studio.set_status(f"tab {state.session(owner).label} builds on {name!r}")
+
+    def refresh(self) -> None:
+        """Called as this tab (the state's acting owner is this tab's)."""
+        state = self.panel.state
+        session = state.session(self.owner)
+        title = f"**Tab {session.label}**: your own mode and picks (labelled {session.label}1, {session.label}2...)"
+        if self.title.content != title:
+            self.title.content = title
+        options = tuple(state.path_names()) or ("(none)",)
+        chosen = state.build_path() or options[0]
+        self._setting = True  # resetting the options is not a choice
+        try:
+            if tuple(self.path.options) != options:
+                self.path.options = options
+            if self.path.value != chosen:
+                self.path.value = chosen
+        finally:
+            self._setting = False
+        label = MODE_LABELS[state.mode]
+        if self.mode.value != label:
+            self.mode.value = label
+        text = self.panel.help_text()
         if self.help.content != text:
             self.help.content = text

@@ -240,7 +240,9 @@ class StationPanel(Panel):
             users = [p.name for p in doc.paths if p.frame == f.name]
             lines.append(f"- frame **{f.name}**" + (f" (paths {', '.join(users)})" if users else ""))
         for p in doc.paths:
-            lines.append(f"- path **{p.name}**: {len(p.segments)} segments, frame {p.frame or 'world'}")
+            lines.append(
+                f"- path **{p.name}**: {len(p.segments)} segment{'' if len(p.segments) == 1 else 's'}, frame {p.frame or 'world'}"
+            )
         text = "\n".join(lines)
         if self.tree.content != text:
             self.tree.content = text

@@ -3,6 +3,7 @@ failing targets, and the Nagata accuracy tables."""
 
 from __future__ import annotations
 
+import html
 from typing import Any
 
 import numpy as np
@@ -12,12 +13,42 @@ from cadpath.path.kinds import KINDS
 from cadpath.path.tables import table1_sections, table2_sections
 
 from ..state import COLOR_MODES
+from ..state.colors import DEVIATION_STOPS, REASON_COLORS
 from .base import Panel
 
-REASON_HELP = (
-    "**ok** green · **unreachable** red · **joint limit** orange · **singular** yellow · "
-    "**collision** magenta · **jump** blue · not checked grey"
-)
+#: The reachability legend's labels, in the order shown.
+REASON_LABELS = {
+    "ok": "ok",
+    "unreachable": "unreachable",
+    "joint_limit": "joint limit",
+    "singular": "singular",
+    "collision": "collision",
+    "jump": "jump",
+    "unchecked": "not checked",
+}
+#: Smallest top of the error plot's scale [mm]: straight lines (errors of 1e-13 mm) read as 0, not noise.
+PLOT_FLOOR_MM = 0.001
+
+
+def swatches(entries: list[tuple[str, tuple[int, int, int]]]) -> str:
+    """A legend as HTML: a square of each colour before its label."""
+    items = "".join(
+        f'<span style="display:inline-flex;align-items:center;margin:0 10px 2px 0;white-space:nowrap">'
+        f'<span style="display:inline-block;width:12px;height:12px;border:1px solid #555;margin-right:4px;'
+        f'background:rgb({r},{g},{b})"></span>{html.escape(label)}</span>'
+        for label, (r, g, b) in entries
+    )
+    return f'<div style="font-size:0.85em;line-height:1.5;padding:2px 0">{items}</div>'
+
+
+def scale_legend(what: str, top_mm: float) -> str:
+    """The error scale: green at 0, yellow halfway, red at ``top_mm``."""
+    stops = ", ".join(f"rgb{tuple(int(c) for c in rgb)}" for rgb in DEVIATION_STOPS)
+    return (
+        f'<div style="font-size:0.85em">{html.escape(what)}: <span style="display:inline-block;width:120px;'
+        f'height:10px;vertical-align:middle;border:1px solid #555;background:linear-gradient(to right, {stops})"></span>'
+        f" 0 to {top_mm:.4f} mm</div>"
+    )
 
 
 def _tables_markdown() -> str:
@@ -36,7 +67,11 @@ def _tables_markdown() -> str:
 
 
 def kind_legend() -> str:
-    return " · ".join(f"{k.label} rgb{k.color}" for k in KINDS)
+    return swatches([(k.label, k.color) for k in KINDS])
+
+
+def reason_legend() -> str:
+    return swatches([(REASON_LABELS[r], REASON_COLORS[r]) for r in REASON_LABELS])
 
 
 class TargetsPanel(Panel):
@@ -53,7 +88,7 @@ class TargetsPanel(Panel):
                 self.state.reach(self.state.selected_path)
             self.studio.refresh()
 
-        self.legend = gui.add_markdown("")
+        self.legend = gui.add_html("")
         self.stats_md = gui.add_markdown("")
         self.failing = gui.add_dropdown("Failing targets", ("(none)",), hint="choose one to move the robot there")
 
@@ -83,7 +118,12 @@ class TargetsPanel(Panel):
         state, name = self.state, self.state.selected_path
         d = state.derived(name) if name is not None else None
         if d is None:
-            self.stats_md.content = "No targets."
+            self.stats_md.content = "No targets: the path has no segments yet (Build tab)."
+            if self._plotted is not None:  # an empty plot keeps its width and axes
+                self.plot.data = (np.array([0.0, 1.0]), np.zeros(2), np.zeros(2))
+                self.plot.scales = {"x": {"time": False}, "y": {"auto": False, "range": (0.0, PLOT_FLOOR_MM)}}
+                self._plotted = None
+            self.legend.content = ""
             return
         st = state.stats(name or "")
         self.stats_md.content = (
@@ -95,15 +135,21 @@ class TargetsPanel(Panel):
             "to the surface for curves from surface normals)"
         )
         if self._plotted is not d:  # the plot's data is sent only when it changes
-            self.plot.data = (d.targets.s * 1e3, d.chord * 1e3, np.abs(d.deviation) * 1e3)
+            chord, distance = d.chord * 1e3, np.abs(d.deviation) * 1e3
+            top = max(float(np.max(chord, initial=0.0)), float(np.max(distance, initial=0.0)))
+            self.plot.data = (d.targets.s * 1e3, chord, distance)
+            self.plot.scales = {
+                "x": {"time": False},
+                "y": {"auto": False, "range": (0.0, max(1.1 * top, PLOT_FLOOR_MM))},
+            }
             self._plotted = d
         mode = self.studio.view.color_mode
         if mode == "chord error":
-            self.legend.content = f"chord error: green 0 → yellow → red {float(np.max(d.chord)) * 1e3:.4f} mm"
+            self.legend.content = scale_legend("chord error", float(np.max(d.chord)) * 1e3)
         elif mode == "target distance":
-            self.legend.content = f"target distance: green 0 → yellow → red {np.max(np.abs(d.deviation)) * 1e3:.4f} mm"
+            self.legend.content = scale_legend("target distance", float(np.max(np.abs(d.deviation))) * 1e3)
         elif mode == "reachability":
-            self.legend.content = REASON_HELP
+            self.legend.content = reason_legend()
         else:
             self.legend.content = kind_legend()
         report = state.reach(name or "", compute=False)

@@ -192,24 +192,27 @@ class Analysis(DocumentState):
 
     def place_base(
         self,
-        name: str,
+        name: str | list[str],
         *,
         x: Any,
         y: Any,
         yaw_deg: Any = (-180.0, 180.0),
         on_progress: Callable[[str, float], None] | None = None,
     ) -> Any:
-        """Search the robot's base placement (z up, at the current height) for a path over the
-        region ``x``, ``y`` [m] and ``yaw_deg``; the result is kept in :attr:`base_search` until
-        applied."""
+        """Search the robot's base placement (z up, at the current height) for a path, or several
+        weighed together, over the region ``x``, ``y`` [m] and ``yaw_deg``; the result is kept in
+        :attr:`base_search` until applied."""
         from cadpath.errors import GeometryError
         from cadpath.optimize import optimize_base
 
+        names = [name] if isinstance(name, str) else list(name)
+
         def gather() -> Any:
-            if self.derived(name) is None:
-                raise StudioError(f"path {name!r} has no targets")
+            for n in names:
+                if self.derived(n) is None:
+                    raise StudioError(f"path {n!r} has no targets")
             robot, checker = self.robot()
-            return robot, self.project.targets(name), checker
+            return robot, [self.project.targets(n) for n in names], checker
 
         def work(inputs: Any, progress: Callable[[float], None]) -> Any:
             robot, targets, shared = inputs
@@ -218,9 +221,9 @@ class Analysis(DocumentState):
             except GeometryError as err:
                 raise StudioError(f"base placement refused: {err}") from err
 
-        result = self._run_job(f"the base placement of {name!r}", gather, work, on_progress)
+        result = self._run_job(f"the base placement of {', '.join(map(repr, names))}", gather, work, on_progress)
         with self.lock:
-            self.base_search = (name, result)
+            self.base_search = (", ".join(names), result)
         return result
 
     def apply_base(self) -> None:

@@ -14,7 +14,7 @@ KIND_COLORS = {k.mode: k.color for k in KINDS}
 
 REASON_COLORS = {
     "ok": (40, 190, 70),
-    "unreachable": (220, 30, 30),
+    "unreachable": (25, 25, 25),  # black: every triad draws its x axis red
     "joint_limit": (250, 130, 0),
     "singular": (240, 220, 0),
     "collision": (200, 0, 200),
@@ -23,7 +23,8 @@ REASON_COLORS = {
 }
 
 #: The deviation scale's stops: 0 -> green, mid -> yellow, max -> red.
-_SCALE = np.array([[40, 190, 70], [240, 220, 0], [220, 30, 30]], dtype=np.float64)
+DEVIATION_STOPS = ((40, 190, 70), (240, 220, 0), (220, 30, 30))
+_SCALE = np.array(DEVIATION_STOPS, dtype=np.float64)
 
 
 def deviation_colors(deviation: NDArray[np.float64], full_scale: float) -> NDArray[np.uint8]:

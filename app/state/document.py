@@ -15,13 +15,16 @@ import json
 import shutil
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path as FilePath
 from typing import Any
 
 from cadpath.errors import CadpathError
 from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
 from cadpath.project.schema import PathDoc, reference_problems
+
+from .tabs import TabSession, tab_label
 
 #: Versions kept for undo.
 MAX_HISTORY = 200
@@ -66,7 +69,6 @@ class DocumentState:
 
     project: Project
     recovery_path: FilePath | None
-    selected_path: str | None
     history: list[tuple[str, ProjectDoc]]
     """(what the edit did, the version before it), oldest first."""
     future: list[tuple[str, ProjectDoc]]
@@ -79,7 +81,12 @@ class DocumentState:
     def _init_document(self, project: Project, recovery_path: FilePath | None) -> None:
         self.project = project
         self.recovery_path = recovery_path
-        self.selected_path = project.doc.paths[0].name if project.doc.paths else None
+        self.sessions: dict[str, TabSession] = {"": TabSession("")}
+        """Each browser tab's own path, mode and picks (:mod:`.tabs`), by owner."""
+        self._tabs_made = 0
+        self.acting = ""
+        """The owner (browser tab) whose callback runs now; set by the studio under the lock."""
+        self._selected: str | None = project.doc.paths[0].name if project.doc.paths else None
         self.history, self.future, self.listeners = [], [], []
         self.lock = threading.RLock()
         self.offered_recovery = None
@@ -95,6 +102,45 @@ class DocumentState:
     @property
     def doc(self) -> ProjectDoc:
         return self.project.doc
+
+    @property
+    def selected_path(self) -> str | None:
+        """The path the shared tabs show (Targets, Robot, Timing...): the one chosen last, in any tab."""
+        return self._selected
+
+    @selected_path.setter
+    def selected_path(self, name: str | None) -> None:
+        self._selected = name
+        if self.acting:  # the tab that chose it builds on it from now on
+            self.session(self.acting).path = name
+
+    def session(self, owner: str) -> TabSession:
+        """The tab ``owner``'s own state, made on its first use (starting on the shown path)."""
+        found = self.sessions.get(owner)
+        if found is None:
+            found = self.sessions[owner] = TabSession(tab_label(self._tabs_made), path=self._selected)
+            self._tabs_made += 1
+        return found
+
+    @contextmanager
+    def as_tab(self, owner: str) -> Iterator[None]:
+        """Run a block as the tab ``owner`` (its mode, path and picks); under the lock."""
+        before, self.acting = self.acting, owner
+        try:
+            yield
+        finally:
+            self.acting = before
+
+    def end_session(self, owner: str) -> None:
+        """A tab closed: its picks and choices go."""
+        if owner:
+            self.sessions.pop(owner, None)
+
+    def build_path(self, owner: str | None = None) -> str | None:
+        """The path ``owner``'s (default: the acting tab's) picks build on: its own choice while
+        that path exists, else the shown one."""
+        own = self.session(self.acting if owner is None else owner).path
+        return own if own is not None and own in {p.name for p in self.doc.paths} else self._selected
 
     def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc:
         """The path named ``name`` of ``doc``."""
@@ -255,8 +301,8 @@ class DocumentState:
         self._keep_selection()
         self._clear_picks()
 
-    def _clear_picks(self) -> None:
-        """Hook: forget picks in progress (the picking part of the state)."""
+    def _clear_picks(self, owner: str | None = None) -> None:
+        """Hook: forget the picks in progress of ``owner`` (None: every tab's) (the picking part of the state)."""
 
     def undo(self) -> str:
         """Undo the last edit; returns what it did."""

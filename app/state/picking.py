@@ -34,6 +34,12 @@ EDGE_PICKS = ("one edge", "face boundary", "concave edges of the face")
 MIN_GAP = 1e-4
 #: Three points closer than this to a line make a fragile frame or arc: a warning [deg].
 COLLINEAR_WARNING = 20.0
+#: A pick whose surface normal turns more than this from the previous pick's (or the path end's)
+#: is likely on another face (a side face): a warning [deg].
+NORMAL_WARNING = 45.0
+#: A first pick whose normal is further than this from straight up turns the tool towards
+#: horizontal: a warning [deg].
+STEEP_WARNING = 60.0
 
 FRAME_RULES = (
     "Pick three points: **1** the origin, **2** a point on the +x axis (not at the origin), "
@@ -72,27 +78,39 @@ def off_line_deg(a: Any, b: Any, c: Any) -> float:
 class Picking(DocumentState):
     """The picking part of the studio state."""
 
-    mode: str
     edge_pick: str
-    reteach: str | None
-    """A frame whose three points the next frame picks replace (the station tree's Re-teach)."""
 
     def _init_picking(self) -> None:
-        self.mode = "off"
         self.edge_pick = "one edge"
-        self.reteach = None
         self.picks: dict[str, list[Pick]] = {}
         """Picks in progress, per owner (a browser tab's id; "" for the library)."""
         self.pick_warning = ""
         """A warning about the last pick (e.g. a frame from nearly collinear points), or ""."""
 
     @property
+    def mode(self) -> str:
+        """The acting tab's build mode (each tab has its own, see :mod:`.tabs`)."""
+        return self.session(self.acting).mode
+
+    @property
+    def reteach(self) -> str | None:
+        """A frame whose three points the acting tab's next frame picks replace (Station: Re-teach)."""
+        return self.session(self.acting).reteach
+
+    @reteach.setter
+    def reteach(self, name: str | None) -> None:
+        self.session(self.acting).reteach = name
+
+    @property
     def pending(self) -> list[Pick]:
         """The library owner's picks in progress."""
         return self.picks.setdefault("", [])
 
-    def _clear_picks(self) -> None:
-        self.picks.clear()
+    def _clear_picks(self, owner: str | None = None) -> None:
+        if owner is None:
+            self.picks.clear()
+        else:
+            self.picks.pop(owner, None)
 
     if TYPE_CHECKING:  # provided by the other parts of the state
 
@@ -113,9 +131,10 @@ class Picking(DocumentState):
             raise StudioError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
         if reteach is not None and reteach not in {f.name for f in self.project.doc.frames}:
             raise StudioError(f"no frame named {reteach!r} to re-teach")
-        self.mode = mode
-        self.reteach = reteach if mode == "frame" else None
-        self.picks.clear()
+        session = self.session(self.acting)
+        session.mode = mode
+        session.reteach = reteach if mode == "frame" else None
+        self.picks.pop(self.acting, None)  # only this tab's picks: another tab's stay
         self.pick_warning = ""
         self._notify()
 
@@ -129,9 +148,10 @@ class Picking(DocumentState):
         return need - len(self.picks.get(owner, []))
 
     def _continues(self) -> bool:
-        if self.selected_path is None:
+        name = self.build_path()
+        if name is None:
             return False
-        return bool(self._path(self.project.doc, self.selected_path).segments)
+        return bool(self._path(self.project.doc, name).segments)
 
     def pick_ray(self, origin: Any, direction: Any, owner: str = "") -> str:
         """Pick with a click ray (world frame); returns what happened, for the status line."""
@@ -163,8 +183,9 @@ class Picking(DocumentState):
         """Refuse a pick that cannot make the mode's geometry with the earlier ones (mm, deg);
         warn when three points are nearly on a line."""
         cont = self.mode != "frame" and self._continues()
-        points = ([self._path_end(self.selected_path or "")] if cont else []) + [p.point for p in earlier]
+        points = ([self._path_end(self.build_path() or "")] if cont else []) + [p.point for p in earlier]
         names = (["the path's end"] if cont else []) + [f"point {i + 1}" for i in range(len(earlier))]
+        self._check_normal(earlier, pick, cont)
         n = len(points) + 1
         for name, p in zip(names, points, strict=True):
             gap = float(np.linalg.norm(pick.point - p))
@@ -192,9 +213,36 @@ class Picking(DocumentState):
                 "(click off that line)"
             ) from None
         if angle < COLLINEAR_WARNING:
-            self.pick_warning = (
+            self.pick_warning = (self.pick_warning + "; " if self.pick_warning else "") + (
                 f"the three points are only {angle:.1f} deg from a line (under {COLLINEAR_WARNING:.0f} deg): "
                 f"the {what} turns a lot with a small pick error; pick point 3 farther from the line"
+            )
+
+    def _check_normal(self, earlier: list[Pick], pick: Pick, cont: bool) -> None:
+        """Warn when a pick's surface turns away from the previous one's (another face), or when
+        the first pick of a segment tilts the tool far from vertical (a side face)."""
+        if self.mode == "frame":
+            return
+        if earlier:
+            before, what = earlier[-1].normal, f"point {len(earlier)}'s"
+        elif cont:
+            end = self._path_end(self.build_path() or "")
+            before, what = self.project.cell().surface_normals(end[None])[0], "the path end's"
+        else:
+            up = float(np.degrees(np.arccos(np.clip(pick.normal[2], -1.0, 1.0))))
+            if up > STEEP_WARNING:
+                self.pick_warning = (
+                    f"point 1 is on a face of {pick.part!r} tilted {up:.0f} deg from horizontal (over "
+                    f"{STEEP_WARNING:.0f} deg): the tool there is {up:.0f} deg from straight down; "
+                    "click on the top face if that is the work surface"
+                )
+            return
+        turn = float(np.degrees(np.arccos(np.clip(float(np.dot(before, pick.normal)), -1.0, 1.0))))
+        if turn > NORMAL_WARNING:
+            self.pick_warning = (
+                f"point {len(earlier) + 1}'s surface normal on {pick.part!r} is {turn:.0f} deg from {what} "
+                f"(over {NORMAL_WARNING:.0f} deg): probably another face, the tool turns with it; "
+                "click on the same face, or Cancel picks"
             )
 
     def _make_frame(self, picks: list[Pick]) -> str:
@@ -215,9 +263,9 @@ class Picking(DocumentState):
         )
 
     def _make_segment(self, picks: list[Pick]) -> str:
-        if self.selected_path is None:
+        if self.build_path() is None:
             self.new_path()
-        name = self.selected_path
+        name = self.build_path()
         assert name is not None
         doc = self.edit(name)
         path = self._path(doc, name)
@@ -281,9 +329,9 @@ class Picking(DocumentState):
         index, _ = found
         edge = brep.edges[index]
         face = clicked_face if clicked_face in edge.faces else None
-        if self.selected_path is None:
+        if self.build_path() is None:
             self.new_path()
-        name = self.selected_path
+        name = self.build_path()
         assert name is not None
         reverse = False
         if self._path(self.project.doc, name).segments:

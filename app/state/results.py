@@ -139,6 +139,37 @@ class Results(DocumentState):
         self._reach.put(key, report)
         return report
 
+    def station_check(self) -> Any:
+        """Every path with segments, its approach and retract, and the joint moves between them,
+        checked against the whole cell (:func:`cadpath.reach.check_station`); cached on what it
+        depends on, so only a change recomputes it."""
+        from cadpath.reach import check_station
+
+        names = [p.name for p in self.doc.paths if p.segments and self.derived(p.name) is not None]
+        approach = float(getattr(self, "approach", 0.0))
+        key = (
+            "station"
+            + str([(n, self.content_key(self._path(self.doc, n))) for n in names])
+            + self.doc.robot.model_dump_json()
+            + str(sorted(self.config.items()))
+            + repr(approach)
+        )
+        found = self._reach.get_recent(key)
+        if found is not None:
+            return found
+        robot, checker = self.robot()
+        reports = {n: self.reach(n) for n in names}
+        result = check_station(
+            robot,
+            [(n, self.project.targets(n)) for n in names],
+            cell=checker,
+            approach=approach,
+            config=self.config or None,
+            reports=reports,
+        )
+        self._reach.put(key, result)
+        return result
+
     def stats(self, name: str) -> dict[str, float]:
         """Target count, min/mean/max step [m] and max deviation [m] of a path."""
         d = self.derived(name)

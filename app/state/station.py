@@ -96,7 +96,7 @@ class Station(DocumentState):
         doc = self.edit()
         frame = self.doc.paths[-1].frame if self.doc.paths else (doc.frames[0].name if doc.frames else None)
         doc.paths.append(PathDoc(name=name, frame=frame, segments=[]))
-        self._clear_picks()
+        self._clear_picks(self.acting)
         self.commit(doc, f"new path {name}", select=name)
         return name
 
@@ -108,6 +108,9 @@ class Station(DocumentState):
         doc = self.edit(old)
         self._path(doc, old).name = new
         self.commit(doc, f"rename path {old} to {new}", select=new)
+        for session in self.sessions.values():  # every tab building on it goes on with it
+            if session.path == old:
+                session.path = new
 
     def delete_path(self, name: str) -> None:
         self._path(self.doc, name)
@@ -181,7 +184,7 @@ class Station(DocumentState):
     def select(self, name: str) -> None:
         self._path(self.doc, name)
         self.selected_path = name
-        self._clear_picks()
+        self._clear_picks(self.acting)  # this tab's picks were for another path
         self._notify()
 
     # -- frames ------------------------------------------------------------------------------

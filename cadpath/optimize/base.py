@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +30,15 @@ class BaseResult:
     """How many base poses were checked."""
     heat: FloatArray | None = None
     """The coarse grid: ``[x, y, best reachable fraction over the yaws]`` per point, shape (G*G, 3)."""
+    reports: tuple[Any, ...] = ()
+    """One report per path weighed (the first is :attr:`report`)."""
+
+    @property
+    def fraction(self) -> float:
+        """The reachable share of every weighed path's targets together."""
+        reports = self.reports or (self.report,)
+        total = sum(len(r) for r in reports)
+        return sum(int(r.ok.sum()) for r in reports) / total if total else 0.0
 
 
 def _pose(x: float, y: float, z: float, yaw: float) -> FloatArray:
@@ -61,7 +70,7 @@ def _range(value: Any, name: str, limit: float, unit: str) -> tuple[float, float
 
 def optimize_base(
     robot: Any,
-    targets: Targets,
+    targets: Targets | Sequence[Targets],
     *,
     x: Any,
     y: Any,
@@ -80,7 +89,8 @@ def optimize_base(
 
     Args:
         robot: the robot (its TCP and model; its base is what is searched).
-        targets: the path's targets in the world.
+        targets: the path's targets in the world, or several paths' (weighed together: the
+            share of all their targets reached; no joint move is assumed between them).
         x, y: (low, high) of the base position [m].
         yaw_deg: (low, high) of the rotation about z [deg].
         z: the base height [m]; default the robot's current one.
@@ -109,6 +119,10 @@ def optimize_base(
         MAX_BASE_CANDIDATES,
         "use a coarser grid",
     )
+    paths = [targets] if isinstance(targets, Targets) else list(targets)
+    if not paths:
+        raise GeometryError("base placement needs at least one path's targets, got none")
+    total = sum(len(t) for t in paths)
     height = float(robot.base[2, 3]) if z is None else float(z)
     count = 0
 
@@ -120,9 +134,9 @@ def optimize_base(
         if progress is not None:
             progress(min(1.0, count / planned))
         placed = _replace(robot, base=_pose(px, py, height, np.radians(yaw)))
-        rep = check_reachability(placed, targets, collisions=False)
-        margin = float(np.min(rep.singularity_ratio)) if len(rep) else 0.0
-        return rep.fraction, min(margin, 10.0)
+        reps = [check_reachability(placed, t, collisions=False) for t in paths]
+        margin = min((float(np.min(r.singularity_ratio)) for r in reps if len(r)), default=0.0)
+        return sum(int(r.ok.sum()) for r in reps) / max(total, 1), min(margin, 10.0)
 
     cands = []
     heat = []
@@ -154,5 +168,5 @@ def optimize_base(
     if collisions:
         checker = cell if isinstance(cell, CollisionChecker) and cell.robot is placed else None
         checker = checker or CollisionChecker(placed, cell.meshes if isinstance(cell, CollisionChecker) else cell)
-    report = check_reachability(placed, targets, cell=checker, collisions=collisions)
-    return BaseResult(base, best[1], best[2], best[3], report, count, np.array(heat))
+    reports = tuple(check_reachability(placed, t, cell=checker, collisions=collisions) for t in paths)
+    return BaseResult(base, best[1], best[2], best[3], reports[0], count, np.array(heat), reports)
