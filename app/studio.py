@@ -281,6 +281,23 @@ def station_markdown(check: Any) -> str:
     return f"**Station:** {head}  \n" + "\n".join(rows)
 
 
+#: Where a copy of the demo is saved when the studio runs inside the cadpath checkout (by
+#: ``scripts/studio.sh``): the user's work stays out of the source tree.
+PROJECTS_FOLDER = Path.home() / "cadpath-projects"
+
+
+def default_save_folder(cwd: Path | None = None) -> Path:
+    """The working folder (``CADPATH_WORK_DIR`` when a launcher changed it), unless that is inside
+    a checkout of cadpath: then :data:`PROJECTS_FOLDER`."""
+    import os
+
+    work = Path(os.environ.get("CADPATH_WORK_DIR") or cwd or Path.cwd()).resolve()
+    for folder in (work, *work.parents):
+        if (folder / ".git").exists() and (folder / "app" / "studio.py").is_file() and (folder / "cadpath").is_dir():
+            return PROJECTS_FOLDER
+    return work
+
+
 def _owner(client: Any) -> str:
     """The state's owner id of a browser tab ("" without one: the library)."""
     return str(client.client_id) if client is not None else ""
@@ -302,8 +319,9 @@ def run_studio(
     if project is None:
         from cadpath.demo import demo_project
 
-        state = StudioState.open_copy(demo_project(), Path.cwd())
-        shown = f"a copy of the bundled demo (Save as writes into {Path.cwd()})"
+        folder = default_save_folder()
+        state = StudioState.open_copy(demo_project(), folder)
+        shown = f"a copy of the bundled demo (Save as writes into {folder}, or a folder you choose)"
     else:
         state = StudioState.open(project)
         shown = str(project)

@@ -175,7 +175,8 @@ def test_a_60_m_upload_warns_then_the_part_is_fixed_moved_and_deleted(page, stud
     np.testing.assert_allclose(bounds[:, 0], [0.65 - 0.03, 0.65 + 0.03], atol=1e-9)  # 60 mm long at x 650 mm
     page.mouse.move(5, 450)
     screenshot(page, "24_part_moved_in_the_station.png")
-    page.get_by_role("button", name="Delete part").click()
+    page.get_by_role("button", name="Delete…").click()
+    page.get_by_role("button", name="Delete part rail").click()
     wait_for(lambda: "rail" not in {c.name for c in studio.state.doc.cell}, what="the deletion")
     wait_for(lambda: "deleted" in studio.status_text, what="the deletion in the status line")
     assert studio.state.undo_label() == "delete part rail"

@@ -18,6 +18,8 @@ class ExportPanel(Panel):
         gui, g = studio.server.gui, studio.guard
         from cadpath.export import formats
 
+        self.what = gui.add_markdown("")
+        """Which path, frame and file the download writes (kept current)."""
         self.export_format = gui.add_dropdown("Format", tuple(formats()), initial_value="urscript")
         self.export_frame = gui.add_dropdown(
             "Frame", ("(path's frame)", *[f.name for f in self.state.doc.frames], "world")
@@ -48,6 +50,8 @@ class ExportPanel(Panel):
         self.export_button = gui.add_button("Download program")
         self.export_md = gui.add_markdown("Targets are written in the chosen work frame.")
         self.export_button.on_click(g(self._on_export))
+        for handle in (self.export_format, self.export_frame):
+            handle.on_update(g(lambda e: self.refresh()))
 
     def _on_export(self, event: Any) -> None:
         choice = self.export_frame.value
@@ -92,3 +96,28 @@ class ExportPanel(Panel):
         frames = ("(path's frame)", *[f.name for f in self.state.doc.frames], "world")
         if tuple(self.export_frame.options) != frames:
             self.export_frame.options = frames
+        text = self.describe()
+        if self.what.content != text:
+            self.what.content = text
+
+    def describe(self) -> str:
+        """What *Download program* writes: the path (the one shown in the other tabs), its frame
+        and the file name."""
+        from cadpath.export import extension
+        from cadpath.export.usecase import file_stem
+
+        name = self.state.selected_path
+        if name is None:
+            return "**Writes:** nothing yet: no path (Station tab: New path)."
+        path = self.state._path(self.state.doc, name)
+        if not path.segments:
+            return f"**Writes:** nothing: path **{name}** has no segments yet (Build tab)."
+        choice = str(self.export_frame.value)
+        frame = (path.frame or "world") if choice == "(path's frame)" else choice
+        fmt = str(self.export_format.value)
+        d = self.state.derived(name)
+        count = f", {len(d.targets)} targets" if d is not None else ""
+        return (
+            f"**Writes:** path **{name}**{count}, in work frame **{frame}**, as {fmt} "
+            f"to `{file_stem(name, fmt)}{extension(fmt)}`" + (" and its `.dat`" if fmt == "krl" else "")
+        )

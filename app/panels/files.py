@@ -20,9 +20,22 @@ class FilesPanel(Panel):
         self.where = gui.add_markdown("")
         save = gui.add_button("Save")
         save.on_click(g(lambda e: self._saved(state.save())))
-        self.save_as_text = gui.add_text("Save as (file name)", initial_value="")
+        self.save_as_text = gui.add_text("Save as (file name)", initial_value="", hint="e.g. my_cell.json")
+        self.save_as_folder = gui.add_text(
+            "Into folder",
+            initial_value=str(state.save_folder or state.project.folder),
+            hint="a full path; made if missing",
+        )
         save_as = gui.add_button("Save as")
-        save_as.on_click(g(lambda e: self._saved(state.save(self.save_as_text.value.strip() or None))))
+        save_as.on_click(
+            g(
+                lambda e: self._saved(
+                    state.save(
+                        self.save_as_text.value.strip() or None, folder=self.save_as_folder.value.strip() or None
+                    )
+                )
+            )
+        )
         download = gui.add_button("Download project")
 
         @download.on_click
@@ -58,13 +71,17 @@ class FilesPanel(Panel):
         self.file_md = gui.add_markdown("")
 
     def _saved(self, path: Path) -> None:
-        self.studio.set_status(f"saved {path.name}")
+        self.studio.set_status(f"saved {path.name} in {path.parent}")
         self.file_md.content = f"Saved to `{path}`"
+        self.save_as_folder.value = str(path.parent)
 
     def refresh(self) -> None:
         state = self.state
         if state.save_folder is not None:
-            text = f"A copy of the bundled demo: **Save as** writes it, with its meshes, into `{state.save_folder}`."
+            text = (
+                f"A copy of the bundled demo: **Save as** writes it, with its meshes, into `{state.save_folder}` "
+                "or the folder you type below."
+            )
         elif state.project.path is None:
             text = "Not saved yet: type a file name and use **Save as**."
         else:

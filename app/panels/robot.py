@@ -65,6 +65,24 @@ class RobotPanel(Panel):
             self.studio.refresh()
             self.studio.set_status(f"reachability of {name!r}: {report.fraction * 100:.1f} % of {len(report)} targets")
 
+        self.fix_tip = gui.add_button(
+            "Put the targets on the surface",
+            visible=False,
+            hint="Projection 'axis' for this path's segments (undoable)",
+        )
+
+        @self.fix_tip.on_click
+        @g
+        def _(event: Any) -> None:
+            name = self.studio.selected()
+            state.set_segment_options(projection="axis")
+            report = state.reach(name)
+            left = int(sum(1 for d in report.detail if str(d).startswith("tool tip"))) if report is not None else 0
+            self.studio.set_status(
+                f"{name!r} follows the surface now (projection axis): {left} target{'s' if left != 1 else ''} "
+                "with the tool tip inside a part (undo to go back)"
+            )
+
         self.auto_check = gui.add_checkbox("Check on every edit", initial_value=True)
         self.scrub = gui.add_slider("Target", min=0, max=1, step=1, initial_value=0)
 
@@ -150,6 +168,15 @@ class RobotPanel(Panel):
             self.q_path = None
             self.studio.view.draw_robot(None)
             return
+        inside = [
+            float(str(d).split(" mm")[0].split()[-1])
+            for d in report.detail
+            if str(d).startswith("tool tip ") and " mm inside" in str(d)
+        ]
+        flat = any(s.projection == "none" for s in self.state._path(self.state.doc, name).segments)
+        self.fix_tip.visible = bool(inside) and flat
+        if inside and flat:
+            self.fix_tip.label = f"Put the targets on the surface ({len(inside)} up to {max(inside):.1f} mm inside)"
         self.q_path = report.q
         self.scrub.max = max(1, len(report) - 1)
         self.show_target(int(np.clip(self.scrub.value, 0, len(report) - 1)))

@@ -74,20 +74,9 @@ class StationPanel(Panel):
         )
         self.gizmo = gui.add_button("Move with the gizmo")
         self.gizmo.on_click(g(lambda e: self.studio.view.part_gizmo(self._name())))
-        self.delete_part = gui.add_button("Delete part")
-        self.delete_part.on_click(g(lambda e: self._delete_part()))
         # frames
         self.reteach = gui.add_button("Re-teach (pick three points)")
         self.reteach.on_click(g(lambda e: state.set_mode("frame", reteach=self._name())))
-        self.delete_frame = gui.add_button("Delete frame")
-
-        @self.delete_frame.on_click
-        @g
-        def _(event: Any) -> None:
-            moved = state.delete_frame(self._name())
-            self.studio.set_status(
-                f"deleted frame {self._name()!r}" + (f"; now in world: {', '.join(moved)}" if moved else "")
-            )
 
         # paths
         self.frame = self.bind(
@@ -104,15 +93,24 @@ class StationPanel(Panel):
         self.duplicate.on_click(g(lambda e: self._select(state.duplicate_path(self._name()))))
         self.reverse = gui.add_button("Reverse path")
         self.reverse.on_click(g(lambda e: self._path_action(state.reverse_path)))
-        self.delete_path = gui.add_button("Delete path")
-        self.delete_path.on_click(g(lambda e: self._path_action(state.delete_path)))
         self.new_path = gui.add_button("New path")
         self.new_path.on_click(g(lambda e: self._select(state.new_path())))
         self.segments_md = gui.add_markdown("")
+        # destructive: alone at the end of the tab, in red, and asked again in a dialog
+        gui.add_markdown("---")
+        self.delete = gui.add_button("Delete…", color="red", hint="asks first; Undo brings it back")
+
+        @self.delete.on_click
+        @g
+        def _(event: Any) -> None:
+            if self.item is None:
+                raise StudioError("choose an item of the station first")
+            self._confirm_delete(event.client, *self.item)
+
         self.by_kind = {
-            "part": (self.visible, self.units, self.position, self.rotation, self.gizmo, self.delete_part),
-            "frame": (self.reteach, self.delete_frame),
-            "path": (self.frame, self.up, self.down, self.duplicate, self.reverse, self.delete_path),
+            "part": (self.visible, self.units, self.position, self.rotation, self.gizmo),
+            "frame": (self.reteach,),
+            "path": (self.frame, self.up, self.down, self.duplicate, self.reverse),
         }
 
     # -- the chosen item -------------------------------------------------------------------------
@@ -155,10 +153,50 @@ class StationPanel(Panel):
         self.studio.set_status(f"path {name!r} selected")
         self.studio.refresh()
 
-    def _delete_part(self) -> None:
-        name = self._name()
-        self.state.delete_part(name)
-        self.studio.set_status(f"part {name!r} deleted (undo to bring it back)")
+    def _confirm_delete(self, client: Any, kind: str, name: str) -> None:
+        """A dialog in the tab that asked: what the deletion does, Delete or Cancel."""
+        doc = self.state.doc
+        if kind == "part":
+            users = self.state._edge_users(name)
+            if users:  # nothing to confirm: say why not, at once
+                raise StudioError(
+                    f"part {name!r} carries the edges of path{'s' if len(users) > 1 else ''} {', '.join(users)}; "
+                    "delete or rebuild those first"
+                )
+            what = "Undo brings it back."
+        elif kind == "frame":
+            users = [p.name for p in doc.paths if p.frame == name]
+            what = f"its paths ({', '.join(users)}) move to the world frame. " if users else ""
+            what += "Undo brings it back."
+        else:
+            n = len(self.state._path(doc, name).segments)
+            what = f"its {n} segment{'' if n == 1 else 's'} go with it. Undo brings it back."
+        gui = client.gui
+        with gui.add_modal(f"Delete {kind} {name!r}?") as modal:
+            gui.add_markdown(what)
+            yes = gui.add_button(f"Delete {kind} {name}", color="red")
+            no = gui.add_button("Cancel")
+
+        @yes.on_click
+        @self.studio.guard
+        def _(event: Any) -> None:
+            modal.close()
+            self._delete(kind, name)
+
+        @no.on_click
+        def _(event: Any) -> None:
+            modal.close()
+
+    def _delete(self, kind: str, name: str) -> None:
+        if kind == "part":
+            self.state.delete_part(name)
+            self.studio.set_status(f"part {name!r} deleted (undo to bring it back)")
+        elif kind == "frame":
+            moved = self.state.delete_frame(name)
+            self.studio.set_status(f"deleted frame {name!r}" + (f"; now in world: {', '.join(moved)}" if moved else ""))
+        else:
+            self.state.delete_path(name)
+            self.studio.set_status(f"deleted path {name!r} (undo to bring it back)")
 
     def _set_frame(self, frame: str) -> str:
         self._path_action(self.state.set_path_frame, None if frame == WORLD else frame)
@@ -231,18 +269,39 @@ class StationPanel(Panel):
         self._segments_text(selected)
 
     def _tree_text(self) -> None:
-        doc = self.state.doc
-        lines = ["**Station**", ""]
+        """The station as a tree: the robot with its tool, the cell's parts, then each work frame
+        with the paths in it (and the world frame's)."""
+        doc, state = self.state.doc, self.state
+        r = doc.robot
+        base = np.asarray(r.base, dtype=np.float64)
+        tcp = np.asarray(r.tcp, dtype=np.float64)
+        yaw = _euler_zyx(base)[0]
+        where = ", ".join(f"{v * 1e3:.0f}" for v in base[:3, 3])
+        hidden_robot = "" if self.studio.view.show_robot else " (hidden)"
+        lines = [
+            "**Station**",
+            "",
+            f"- robot **{r.model.upper()}** at ({where}) mm, yaw {yaw:.1f} deg{hidden_robot}",
+            f"    - tool: TCP {np.linalg.norm(tcp[:3, 3]) * 1e3:.1f} mm from the flange",
+            f"- cell: {len(doc.cell)} part{'' if len(doc.cell) == 1 else 's'}",
+        ]
         for c in doc.cell:
-            hidden = " (hidden)" if c.name in self.state.hidden else ""
-            lines.append(f"- part **{c.name}** ({c.mesh.rsplit('/', 1)[-1]}, {c.units}){hidden}")
-        for f in doc.frames:
-            users = [p.name for p in doc.paths if p.frame == f.name]
-            lines.append(f"- frame **{f.name}**" + (f" (paths {', '.join(users)})" if users else ""))
-        for p in doc.paths:
-            lines.append(
-                f"- path **{p.name}**: {len(p.segments)} segment{'' if len(p.segments) == 1 else 's'}, frame {p.frame or 'world'}"
+            hidden = " (hidden)" if c.name in state.hidden else ""
+            lines.append(f"    - part **{c.name}** ({c.mesh.rsplit('/', 1)[-1]}, {c.units}){hidden}")
+
+        def path_line(p: Any) -> str:
+            n = len(p.segments)
+            return f"        - path **{p.name}**: {n} segment{'' if n == 1 else 's'}" + (
+                "" if n else " (skipped by every command until it has one)"
             )
+
+        for f in doc.frames:
+            lines.append(f"- frame **{f.name}**")
+            lines += [path_line(p) for p in doc.paths if p.frame == f.name]
+        world = [p for p in doc.paths if p.frame is None or p.frame not in {f.name for f in doc.frames}]
+        if world:
+            lines.append("- world frame")
+            lines += [path_line(p) for p in world]
         text = "\n".join(lines)
         if self.tree.content != text:
             self.tree.content = text

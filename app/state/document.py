@@ -409,29 +409,39 @@ class DocumentState:
 
     # -- files -------------------------------------------------------------------------------
 
-    def save(self, path: str | FilePath | None = None) -> FilePath:
-        """Save to ``path`` (a .json name) or to the file the project came from.
+    def save(self, path: str | FilePath | None = None, folder: str | FilePath | None = None) -> FilePath:
+        """Save to ``path`` (a .json name, in ``folder`` when given) or to the file the project came from.
 
         A project opened as a copy (the bundled demo) has no file of its own: it is saved under a
-        new name in :attr:`save_folder`, with its meshes copied beside it.
+        new name in :attr:`save_folder` (or ``folder``). Saved into another folder than its own,
+        the project takes its meshes along (copied beside it, same relative names) and lives there
+        from then on.
         """
         if path is None and (self.project.path is None or self.save_folder is not None):
             where = f" (it goes into {self.save_folder})" if self.save_folder is not None else ""
             raise StudioError(f"this project has no file of its own yet: type a file name and use Save as{where}")
-        target = FilePath(path) if path else self.project.path
+        target = FilePath(path).expanduser() if path else self.project.path
         assert target is not None
         if target.suffix != ".json":
             raise StudioError(f"a project file ends in .json, got {target.name!r}")
-        folder = self.save_folder or self.project.folder
-        target = target if target.is_absolute() else folder / target
-        if target.resolve().parent != folder.resolve():
-            raise StudioError(f"save the project beside its meshes, in {folder}")
+        chosen = FilePath(folder).expanduser() if folder is not None and str(folder).strip() else None
+        if chosen is not None and not chosen.is_absolute():
+            raise StudioError(f"the folder to save into must be a full path (from /), got {str(folder)!r}")
+        if chosen is not None and chosen.exists() and not chosen.is_dir():
+            raise StudioError(f"{chosen} is a file, not a folder")
+        base = chosen or self.save_folder or self.project.folder
+        target = target if target.is_absolute() else base / target
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise StudioError(f"cannot make the folder {target.parent}: {err.strerror or err}") from None
+        moving = self.save_folder is not None or target.resolve().parent != self.project.folder.resolve()
         if self.offered_recovery is not None:
             raise StudioError("restore or discard the unsaved work found at start first (File tab)")
-        if self.save_folder is not None:
-            self._copy_meshes(folder)
+        if moving:
+            self._copy_meshes(target.resolve().parent)
         self.project.save(target)
-        if self.save_folder is not None:  # the copy now lives in its own folder
+        if moving:  # the project now lives in its new folder
             self.project = Project(self.doc, target.resolve().parent, target.resolve())
             self.save_folder = None
             if self.temporary_copy is not None:
@@ -451,6 +461,8 @@ class DocumentState:
         for part in self.doc.cell:
             src = resolve_mesh(self.project.folder, part.mesh)
             dst = folder / part.mesh
+            if FilePath(part.mesh).is_absolute() or dst.resolve() == src.resolve():
+                continue  # a mesh named by its full path, or already there
             if dst.exists() and dst.read_bytes() != src.read_bytes():
                 raise StudioError(
                     f"{dst} exists with other content; save the copy into another folder or rename that file"
