@@ -139,3 +139,15 @@ def tab_session(studio: Any, page_index: int = -1) -> Any:
     last one to connect."""
     clients = sorted(studio.server.get_clients())
     return studio.state.session(str(clients[page_index]))
+
+
+def scene_labels(page: Any, prefix: str) -> dict[str, str]:
+    """The browser's scene tree: the text of every label whose node name starts with ``prefix``."""
+    return dict(
+        page.evaluate(
+            """(prefix) => Object.entries(window.__viserSceneTree.getState())
+                 .filter(([k, v]) => k.startsWith(prefix) && v && v.message && v.message.type === 'LabelMessage')
+                 .map(([k, v]) => [k, v.message.props.text])""",
+            prefix,
+        )
+    )

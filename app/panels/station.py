@@ -291,7 +291,7 @@ class StationPanel(Panel):
 
         def path_line(p: Any) -> str:
             n = len(p.segments)
-            return f"        - path **{p.name}**: {n} segment{'' if n == 1 else 's'}" + (
+            return f"    - path **{p.name}**: {n} segment{'' if n == 1 else 's'}" + (
                 "" if n else " (skipped by every command until it has one)"
             )
 
