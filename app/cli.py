@@ -37,7 +37,7 @@ def parser() -> argparse.ArgumentParser:
     studio.add_argument(
         "project",
         nargs="?",
-        help="project JSON file (default: a copy of the bundled demo, saved into the working folder)",
+        help="project JSON file (default: a copy of the bundled demo, saved by Save as into the working folder, or ~/cadpath-projects when that is a cadpath checkout)",
     )
     studio.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
     studio.add_argument("--port", type=_port, default=8080, help="port (1-65535, default 8080)")

@@ -287,8 +287,10 @@ def test_base_placement_heat_map_and_a_pin_clicked_on_the_map(page, studio):
         studio.state.select("seam")
     before = np.asarray(studio.state.doc.robot.base).copy()
     page.get_by_role("tab", name="Optimise").click()
+    choose(page, "Weigh", "the selected path")
+    wait_for(lambda: studio.optimise.base_weigh.value == "the selected path", what="the choice")
     page.get_by_role("button", name="Run base placement").click()
-    wait_for(lambda: "base placement for 'seam'" in studio.status_text, what="the base placement")
+    wait_for(lambda: studio.state.base_search is not None, what="the base placement")
     name, result = studio.state.base_search
     assert name == "seam" and result.report.fraction == 1.0
     assert len(result.heat) == 49 and np.all((result.heat[:, 2] >= 0) & (result.heat[:, 2] <= 1))

@@ -201,7 +201,10 @@ def test_picks_belong_to_the_tab_that_makes_them(page, browser, studio):
     second = open_page(browser, studio)
     with studio.state.lock:
         studio.state.new_path("two_tabs")
-        studio.state.set_mode("linear")
+        for owner in map(str, studio.server.get_clients()):  # each tab builds on it, linear
+            with studio.state.as_tab(owner):
+                studio.state.select("two_tabs")
+                studio.state.set_mode("linear")
     points = []
     for i, (pg, xy) in enumerate(((page, (0.33, 0.05)), (second, (0.36, 0.07)), (page, (0.40, 0.05)))):
         z = studio.state.project.cell().pick([xy[0], xy[1], 0.5], [0, 0, -1]).point[2]

@@ -337,8 +337,11 @@ def test_8_a_saved_empty_path_is_skipped_with_a_notice_by_the_cli(page, studio, 
     page.get_by_role("tab", name="Station").click()
     page.get_by_role("button", name="New path").click()
     wait_for(lambda: "path1" in studio.state.path_names(), what="the empty path")
-    page.get_by_text("path **path1**", exact=False).count()  # the tree names it (markdown rendered)
-    assert "skipped by every command until it has one" in page.inner_text("body")
+    # the tree names it and says what the commands will do with it
+    wait_for(
+        lambda: "path1: 0 segments (skipped by every command until it has one)" in page.inner_text("body"),
+        what="the tree",
+    )
     page.get_by_role("tab", name="File").click()
     _field(page, "Save as (file name)").fill("with_empty.json")
     _field(page, "Into folder").fill(str(tmp_path / "saved"))

@@ -4,6 +4,7 @@ project (package data) and the studio serving it."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -36,8 +37,18 @@ def installed(tmp_path_factory):
     """A venv with the wheel installed (no source tree on its path); the dependencies come from
     the test environment's site-packages, appended after the venv's own."""
     tmp = tmp_path_factory.mktemp("wheel")
+    # built from a clean copy of the sources: a build/ folder left in the checkout by an earlier
+    # build (another layout) would leak into the wheel
+    src = tmp / "src"
+    shutil.copytree(
+        ROOT,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".venv", ".git", "build", "dist", "test-artifacts", "*.egg-info", "__pycache__", ".*_cache"
+        ),
+    )
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp / "dist"), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp / "dist"), str(src)],
         check=True,
         timeout=600,
     )

@@ -262,8 +262,8 @@ def export_path(
             parts.append("the retract line fails it")
         calibrated = " in the calibrated frame" if cal is not None else ""
         raise ExportError(
-            f"path {name!r}{calibrated}: {'; '.join(parts)}; first at {where}: {report.reason[first]} "
-            f"{report.detail[first]}".rstrip()
+            f"path {name!r}{calibrated}: {'; '.join(parts)}; first at {where}: {report.reason[first]}"
+            + (f" ({report.detail[first]})" if report.detail[first] else "")
             + "; fix them, or force the export (the file then lists them)"
         )
     if options.home_deg is not None:
