@@ -23,7 +23,15 @@ import websockets.asyncio.server as ws_server
 from websockets.datastructures import Headers
 from websockets.http11 import Response
 
-LOOPBACK_NAMES = ("127.0.0.1", "localhost", "[::1]")
+#: The addresses of this machine only, as a server binds them ...
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+#: ... and as a browser names them in a Host header (IPv6 in brackets).
+LOOPBACK_NAMES = tuple(f"[{h}]" if ":" in h else h for h in LOOPBACK_HOSTS)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding ``host`` keeps the studio on this machine."""
+    return host.strip().lower() in LOOPBACK_HOSTS
 COOKIE = "cadpath_token"
 
 
@@ -112,7 +120,7 @@ def serve_guarded(policy: AccessPolicy) -> Any:
 
 def policy_for(host: str, allow_origins: Iterable[str] = ()) -> AccessPolicy:
     """The policy for a bind address: loopback needs no token; any other address does."""
-    loopback = host in ("127.0.0.1", "localhost", "::1")
+    loopback = is_loopback(host)
     bound = f"[{host}]" if ":" in host else host.lower()
     names = LOOPBACK_NAMES if loopback else (*LOOPBACK_NAMES, bound)
     return AccessPolicy(tuple(allow_origins), None if loopback else secrets.token_urlsafe(24), names)

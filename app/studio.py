@@ -22,7 +22,7 @@ import viser
 
 from cadpath.errors import CadpathError
 
-from .access import limit_uploads, policy_for, serve_guarded
+from .access import is_loopback, limit_uploads, policy_for, serve_guarded
 from .panels.analysis import OptimisePanel, SimulatePanel, TimingPanel
 from .panels.build import BuildPanel
 from .panels.edit import EditPanel
@@ -313,7 +313,7 @@ def run_studio(
 ) -> Studio:
     """Start the studio on a project file, or on a copy of the bundled demo (saved into the
     working folder); blocks until interrupted when ``block``."""
-    if host not in ("127.0.0.1", "localhost", "::1"):
+    if not is_loopback(host):
         log.warning("binding the studio to %s makes it reachable from other machines", host)
         print(f"warning: the studio is bound to {host}, reachable from other machines; it asks for a token", flush=True)
     if project is None:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from cadpath.cell.meshes import CellError
 from cadpath.checks import FloatArray, as_point, as_points, as_unit_vector
-from cadpath.robot.robot import check_poses
+from cadpath.path.poses import check_poses
 
 
 @dataclass(frozen=True, eq=False)

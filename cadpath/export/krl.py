@@ -6,8 +6,7 @@ import numpy as np
 
 from cadpath.export.job import ExportJob
 from cadpath.export.motion import Move, blend_radii, named_points
-from cadpath.export.names import Namer
-from cadpath.export.rapid import point_prefix
+from cadpath.export.names import Namer, point_prefix
 from cadpath.export.rotations import euler_zyx_deg
 
 SEPARATOR = ";=== cadpath: end of .src, start of .dat ===\n"

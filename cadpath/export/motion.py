@@ -25,6 +25,7 @@ import numpy as np
 
 from cadpath.checks import FloatArray
 from cadpath.path.orientation import poses_from, quaternions_from_matrices, slerp_pair
+from cadpath.path.poses import approach_pose
 
 #: The largest sweep of one circular move [rad] (controllers refuse or mis-plan long ones).
 MAX_CIRCLE_PIECE = math.pi / 2
@@ -76,26 +77,6 @@ def named_points(moves: list[Move], via_suffix: str) -> tuple[list[str], FloatAr
         tags.append(m.tag)
         poses.append(m.pose)
     return tags, np.array(poses).reshape(-1, 4, 4)
-
-
-def _along_tool(pose: FloatArray, distance: float) -> FloatArray:
-    out = pose.copy()
-    out[:3, 3] = pose[:3, 3] - distance * pose[:3, 2]
-    return out
-
-
-def approach_pose(first: FloatArray, distance: float) -> FloatArray:
-    """The approach point: ``distance`` [m] back from the first target along its tool z axis."""
-    return _along_tool(first, distance)
-
-
-def approach_line(start: FloatArray, distance: float, step: float) -> FloatArray:
-    """Poses from ``start`` (excluded) back along its tool z by ``distance`` [m] (included), at
-    most ``step`` [m] apart, shape (M, 4, 4); none for a distance of 0."""
-    if distance <= 0:
-        return np.zeros((0, 4, 4))
-    n = max(1, math.ceil(distance / step))
-    return np.stack([approach_pose(start, distance * f) for f in np.linspace(0.0, 1.0, n + 1)[1:]])
 
 
 def _angles(span: ArcSpan, points: FloatArray) -> FloatArray:

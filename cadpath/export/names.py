@@ -7,6 +7,7 @@ RAPID and KRL, which ignore case), and no two generated names of one program col
 
 from __future__ import annotations
 
+import re
 import unicodedata
 from dataclasses import dataclass
 
@@ -381,3 +382,12 @@ class Namer:
     def header(self) -> list[str]:
         """Lines saying which generated name came from which original name."""
         return [f"name {new} is from {old!a}" for new, old in self.origin.items()]
+
+
+def point_prefix(names: Namer, options: tuple[str, ...] = ("p", "pt", "cp", "xp")) -> str:
+    """A prefix whose ``prefix<digits>`` names collide with no name handed out or reserved."""
+    for prefix in options:
+        pattern = re.compile(rf"{prefix}(\d+v?|c\d+_\d+v?|app|ret|home)", re.IGNORECASE)
+        if not any(pattern.fullmatch(t) for t in names.taken) and names.free(f"{prefix}0"):
+            return prefix
+    raise AssertionError("no free point prefix")  # the names handed out before are few

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from cadpath.export.job import ExportJob
 from cadpath.export.motion import Move, blend_radii, named_points
-from cadpath.export.names import Namer
+from cadpath.export.names import Namer, point_prefix
 from cadpath.export.rotations import quaternions
 from cadpath.timing.cycle import JointMoves
 
@@ -20,15 +18,6 @@ _ZONE_QUANTUM = 1e-3  # zone sizes [mm], printed with 3 decimals
 
 def _vec(values: np.ndarray, digits: int = _DIGITS) -> str:
     return "[" + ",".join(f"{v:.{digits}f}" for v in np.asarray(values).tolist()) + "]"  # Python floats: faster
-
-
-def point_prefix(names: Namer, options: tuple[str, ...] = ("p", "pt", "cp", "xp")) -> str:
-    """A prefix whose ``prefix<digits>`` names collide with no name handed out or reserved."""
-    for prefix in options:
-        pattern = re.compile(rf"{prefix}(\d+v?|c\d+_\d+v?|app|ret|home)", re.IGNORECASE)
-        if not any(pattern.fullmatch(t) for t in names.taken) and names.free(f"{prefix}0"):
-            return prefix
-    raise AssertionError("no free point prefix")  # the names handed out before are few
 
 
 def rapid(job: ExportJob) -> str:

@@ -17,10 +17,11 @@ from cadpath.checks import FloatArray
 from cadpath.export.calibration import Calibration, calibrate
 from cadpath.export.job import MAX_TCP_SPEED, ExportError, ExportJob
 from cadpath.export.krl import split_krl
-from cadpath.export.motion import ArcSpan, approach_line
+from cadpath.export.motion import ArcSpan
 from cadpath.export.names import Namer, ascii_identifier
 from cadpath.path.circle import circle_from_points
 from cadpath.path.frames import invert_pose
+from cadpath.path.poses import approach_line
 from cadpath.robot.controller import controller_base
 
 #: Spacing of the checked poses along the approach and retract lines [m].
@@ -134,7 +135,7 @@ def _merge(executed: Any, cad: Any) -> Any:
 
 
 def _check_options(opt: ExportOptions) -> None:
-    from cadpath.export import formats
+    from cadpath.export.registry import formats
 
     if opt.fmt not in formats():
         raise ExportError(f"unknown export format {opt.fmt!r}; formats: {', '.join(formats())}")
@@ -296,7 +297,7 @@ def export_path(
         unreachable=tuple(bad),
         notes=tuple(notes),
     )
-    from cadpath.export import export, extension
+    from cadpath.export.registry import export, extension
 
     table = {"units": options.units, "rotation": options.rotation} if options.fmt in ("csv", "json") else {}
     text = export(job, options.fmt, **table)

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from cadpath.budget import MAX_SEARCH_STATES, refuse_over
 from cadpath.checks import FloatArray
 from cadpath.errors import GeometryError
+from cadpath.path.poses import rotate_about_tool_z
 from cadpath.path.targets import Targets, as_targets
 from cadpath.reach.check import check_reachability
 from cadpath.reach.report import ReachOptions
@@ -79,15 +80,6 @@ def rotation_keys(s: FloatArray, angles_deg: FloatArray, tolerance_deg: float = 
             keep.append(i)
     keep.append(len(s) - 1)
     return [[float(s[i]), float(angles_deg[i])] for i in sorted(set(keep))]
-
-
-def rotate_about_tool_z(poses: FloatArray, angles: FloatArray) -> FloatArray:
-    """Poses (N, 4, 4) turned about their own tool z by ``angles`` (N,) [rad]: ``T Rz(angle)``."""
-    c, s = np.cos(angles), np.sin(angles)
-    rz = np.zeros((len(angles), 4, 4))
-    rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1] = c, -s, s, c
-    rz[:, 2, 2] = rz[:, 3, 3] = 1.0
-    return poses @ rz
 
 
 def _measures(robot: Any, q: FloatArray, opts: ReachOptions) -> FloatArray:

@@ -243,7 +243,7 @@ class Project:
                     targets = projected(targets, chosen, self.cell(), mode, owner)
             targets = with_process_angles(targets, path)
             if doc.tool_rotation:
-                from cadpath.optimize.rotation import rotate_about_tool_z
+                from cadpath.path.poses import rotate_about_tool_z
 
                 keys = np.asarray(doc.tool_rotation, dtype=np.float64)
                 angles = np.radians(np.interp(targets.s, keys[:, 0], keys[:, 1]))

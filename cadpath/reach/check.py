@@ -12,11 +12,12 @@ from cadpath import tolerances as tol
 from cadpath.budget import MAX_CHECK_TARGETS, refuse_over
 from cadpath.checks import FloatArray, as_array
 from cadpath.errors import GeometryError
+from cadpath.path.poses import check_poses
 from cadpath.path.targets import Targets
 from cadpath.reach.collision import CollisionChecker
 from cadpath.reach.report import ReachOptions, ReachReport
 from cadpath.robot import ur_ik
-from cadpath.robot.robot import Robot, check_poses
+from cadpath.robot.robot import Robot
 
 _TWO_PI = 2.0 * np.pi
 #: Targets of a branch's run unwrapped at a time (bounds the temporaries of a long run).

@@ -4,7 +4,6 @@ whole cell. What the studio's station summary and ``cadpath reach`` report."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import pairwise
@@ -13,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from cadpath.checks import FloatArray
+from cadpath.path.poses import approach_line
 from cadpath.reach.check import check_reachability
 from cadpath.reach.joints import swept_collision
 
@@ -82,16 +82,6 @@ class StationCheck:
         return out
 
 
-def _line(pose: FloatArray, distance: float) -> FloatArray:
-    """Poses from ``pose`` (excluded) back along its tool z by ``distance`` (included)."""
-    if distance <= 0:
-        return np.zeros((0, 4, 4))
-    n = max(1, math.ceil(distance / LINE_STEP))
-    out = np.repeat(pose[None], n, axis=0)
-    out[:, :3, 3] = pose[:3, 3] - np.linspace(distance / n, distance, n)[:, None] * pose[:3, 2]
-    return out
-
-
 def check_station(
     robot: Any,
     paths: Sequence[tuple[str, Any]],
@@ -111,7 +101,7 @@ def check_station(
     ends: list[tuple[str, FloatArray, FloatArray]] = []
     for name, targets in paths:
         poses = np.asarray(targets.poses)
-        back, out = _line(poses[0], approach)[::-1], _line(poses[-1], approach)
+        back, out = approach_line(poses[0], approach, LINE_STEP)[::-1], approach_line(poses[-1], approach, LINE_STEP)
         whole = np.concatenate([back, poses, out]) if len(back) else poses
         a, n = len(back), len(poses)
         own = (reports or {}).get(name)

@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, as_array, to_float_array
 from cadpath.errors import GeometryError
-from cadpath.path.frames import check_rigid, invert_pose
+from cadpath.path.frames import invert_pose
+from cadpath.path.poses import check_poses
 from cadpath.robot import ur_ik
 from cadpath.robot.controller import T_BASE_LINK_CONTROLLER
 from cadpath.robot.kinematics import Chain
@@ -43,17 +44,6 @@ IK_RESIDUAL = 1e-9
 
 # Pinocchio's base_link -> tool0 equals Rz(pi) @ T_DH(q): the DH base is the controller's Base frame
 _DH_BASE_LINK = invert_pose(T_BASE_LINK_CONTROLLER)
-
-
-def check_poses(value: Any, name: str = "poses") -> FloatArray:
-    """Rigid homogeneous poses, shape (N, 4, 4) (a single (4, 4) becomes (1, 4, 4))."""
-    arr = (
-        to_float_array(value, name, "poses, shape (N, 4, 4)") if isinstance(value, (list, tuple, np.ndarray)) else value
-    )
-    single = isinstance(arr, np.ndarray) and arr.ndim == 2
-    poses = as_array(arr, name, (4, 4))[None] if single else as_array(arr, name, (None, 4, 4))
-    check_rigid(poses, name)
-    return poses
 
 
 @dataclass(frozen=True, eq=False)

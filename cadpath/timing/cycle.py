@@ -150,7 +150,7 @@ def _line(
     """Time of the straight move from pose ``start`` back along its tool axis by ``distance``
     (the approach timed backwards takes as long), whose joints start at ``q_at_start``, and the
     joints at its end."""
-    from cadpath.export.motion import approach_line
+    from cadpath.path.poses import approach_line
     from cadpath.path.targets import Targets
     from cadpath.reach import check_reachability
 
