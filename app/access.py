@@ -32,6 +32,8 @@ LOOPBACK_NAMES = tuple(f"[{h}]" if ":" in h else h for h in LOOPBACK_HOSTS)
 def is_loopback(host: str) -> bool:
     """Whether binding ``host`` keeps the studio on this machine."""
     return host.strip().lower() in LOOPBACK_HOSTS
+
+
 COOKIE = "cadpath_token"
 
 

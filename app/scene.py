@@ -9,6 +9,7 @@ import viser
 
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 
+from .overlays import Overlays
 from .state import StudioState, colors_for
 from .state.colors import REASON_COLORS
 
@@ -60,6 +61,8 @@ class SceneView:
         self.name_nodes: list[Any] = []
         self.show_robot = True
         """The robot, its tool and TCP triad are drawn (View: Robot)."""
+        self.overlays = Overlays()
+        """Nodes that show an analysis result, removed when the document no longer matches it."""
         self.tool_nodes: list[Any] = []
         scene = server.scene
         scene.configure_environment_map(None)
@@ -414,6 +417,7 @@ class SceneView:
                 self.on_part_moved(name, moved)
 
     def redraw(self) -> None:
+        self.overlays.prune()
         self.draw_cell()
         self.draw_frames()
         self.draw_paths()

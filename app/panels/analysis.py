@@ -150,6 +150,8 @@ class OptimisePanel(Panel):
             position=(cx, cy, cz),
         )
         handle.on_click(self.studio.unlocked(lambda event: self._on_map_click(event, name, result)))
+        state = self.state
+        self.studio.view.overlays.show("optimisation map", lambda: state.result_key([name]), [handle])
 
     def _on_map_click(self, event: Any, name: str, result: Any) -> None:
         (cx, cy, cz), (w, h) = self.MAP_CENTRE, self.MAP_SIZE
@@ -196,16 +198,20 @@ class OptimisePanel(Panel):
         step = min(np.ptp(heat[:, 0]), np.ptp(heat[:, 1])) / max(1.0, np.sqrt(len(heat)) - 1.0) or 0.05
         frac = heat[:, 2]
         colors = np.stack([220 * (1 - frac) + 40 * frac, 60 * (1 - frac) + 190 * frac, 60 + 10 * frac], axis=1)
-        self.studio.server.scene.add_mesh_trimesh(
+        tiles = self.studio.server.scene.add_mesh_trimesh(
             "/base_heat", _floor_tiles(heat[:, :2], float(step) * 0.92, z, colors)
         )
-        self.studio.server.scene.add_frame(
+        weighed = [n.strip() for n in self.state.base_search[0].split(",")] if self.state.base_search else []
+        state = self.state
+        best = self.studio.server.scene.add_frame(
             "/base_best",
             position=(result.x, result.y, z),
             wxyz=_yaw_wxyz(result.yaw_deg),
             axes_length=0.12,
             axes_radius=0.004,
         )
+        # the map belongs to the paths it weighed (not to where the robot stands: moving it there keeps it)
+        self.studio.view.overlays.show("base placement", lambda: state.result_key(weighed, base=False), [tiles, best])
         self.base_md.content = (
             f"**{name}**: reachable {before * 100:.1f} % from here, **{result.fraction * 100:.1f} %** "
             f"from x {result.x * 1e3:.0f} mm, y {result.y * 1e3:.0f} mm, yaw {result.yaw_deg:.1f} deg "
@@ -308,9 +314,11 @@ class TimingPanel(Panel):
                 slow[d.first : d.last + 1] = True
         targets = self.state.project.targets(name)
         pts = targets.positions[slow] if slow.any() else np.zeros((0, 3))
-        self.studio.server.scene.add_point_cloud(
+        slow_nodes = self.studio.server.scene.add_point_cloud(
             "/timing/slow", pts.astype(np.float32), (230, 40, 40), point_size=0.006, point_shape="circle"
         )
+        state = self.state
+        self.studio.view.overlays.show("timing", lambda: state.result_key([name]), [slow_nodes])
         self.studio.set_status(f"timed {name!r}: cycle time {cycle.total:.2f} s, path {path.duration:.2f} s")
 
     def _show_time(self, at: float) -> None:
@@ -442,7 +450,7 @@ class SimulatePanel(Panel):
         band = run.settings.tolerance
         color = (150, 150, 150) if f <= 0 else ((40, 190, 70) if abs(f - run.setpoint) <= band else (230, 60, 30))
         length = 0.002 + 0.0015 * min(f, 200.0)  # 1.5 mm per newton
-        self.studio.server.scene.add_arrows(
+        arrow = self.studio.server.scene.add_arrows(
             "/sim/force",
             np.array([[pos - z * length, pos]]),
             np.array([color]),
@@ -450,13 +458,19 @@ class SimulatePanel(Panel):
             head_radius=0.003,
             head_length=0.006,
         )
+        if "simulation" not in self.studio.view.overlays.shown:
+            doc_state = self.state
+            self.studio.view.overlays.show("simulation", lambda: doc_state.result_key([name], base=False), [arrow])
+        else:
+            self.studio.view.overlays.add("simulation", arrow)
         lost = (~run.contact) & (~run.stopped)
         if lost.any():
             idx = np.flatnonzero(lost)[:: max(1, int(lost.sum()) // 400)]
             pts = np.array([self.state.replay_state(name, run, int(i))[0] for i in idx])
-            self.studio.server.scene.add_point_cloud(
+            lost_nodes = self.studio.server.scene.add_point_cloud(
                 "/sim/lost", pts.astype(np.float32), (230, 40, 40), point_size=0.004, point_shape="circle"
             )
+            self.studio.view.overlays.add("simulation", lost_nodes)
         if q is not None:
             self.studio.view.draw_robot(q)
         state = "safety stop" if run.stopped[k] else ("no contact" if f <= 0 else f"{f:.1f} N")

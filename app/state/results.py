@@ -139,6 +139,15 @@ class Results(DocumentState):
         self._reach.put(key, report)
         return report
 
+    def result_key(self, names: list[str], *, base: bool = True) -> str:
+        """What an analysis of the paths ``names`` depends on: their content (with the cell), the
+        robot (its base too, unless ``base`` is False) and the pinned configuration; an overlay
+        showing that analysis goes when this changes."""
+        robot = self.doc.robot.model_dump(exclude=set() if base else {"base"})
+        present = {p.name for p in self.doc.paths}
+        paths = [self.content_key(self._path(self.doc, n)) if n in present else "" for n in names]
+        return str((paths, robot, sorted(self.config.items())))
+
     def station_check(self) -> Any:
         """Every path with segments, its approach and retract, and the joint moves between them,
         checked against the whole cell (:func:`cadpath.reach.check_station`); cached on what it

@@ -1,0 +1,74 @@
+"""Overlays (the optimisation map, the base heat map, the slow stretches, the simulation's force)
+go from the scene when the document no longer matches the result they show: after an edit, an
+undo or another robot, but not when the robot is moved to the base placement it shows."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cadpath.studio.overlays import Overlays
+from cadpath.studio.state import StudioState
+from cadpath.studio.studio import Studio
+
+from .browser import free_port
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class _Node:
+    def __init__(self, name):
+        self.name, self.removed = name, False
+
+    def remove(self):
+        assert not self.removed, f"{self.name} removed twice"
+        self.removed = True
+
+
+def test_an_overlay_goes_when_its_key_changes_and_a_redrawn_node_replaces_itself():
+    key = {"v": 1}
+    layer = Overlays()
+    a, b = _Node("/a"), _Node("/b")
+    layer.show("map", lambda: key["v"], [a, b])
+    assert layer.prune() == [] and not a.removed
+    layer.add("map", _Node("/c"))
+    again = _Node("/a")  # drawn again under its name: the old handle is not removed twice
+    layer.show("map", lambda: key["v"], [again])
+    assert b.removed and not a.removed and not again.removed
+    key["v"] = 2
+    assert layer.prune() == ["map"] and again.removed and "map" not in layer.shown
+
+
+@pytest.fixture
+def studio(tmp_path):
+    folder = tmp_path / "demo"
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    s = Studio(StudioState.open(folder / "project.json"), host="127.0.0.1", port=free_port())
+    yield s
+    s.server.stop()
+
+
+def test_the_timing_overlay_goes_with_an_edit_and_the_base_map_stays_when_the_robot_moves_there(studio):
+    state = studio.state
+    with state.lock:
+        studio.timing._on_time(None)
+    slow = studio.view.overlays.shown["timing"].handles["/timing/slow"]
+    with state.lock:
+        state.set_segment_options(step=0.004)  # the timed path changes
+    assert "timing" not in studio.view.overlays.shown and slow._impl.removed
+
+    with state.lock:
+        result = state.place_base(["seam"], x=(-0.1, 0.1), y=(-0.1, 0.1), yaw_deg=(0.0, 0.0))
+        studio.optimise._show_base("'seam'", 1.0, result)
+    heat = studio.view.overlays.shown["base placement"].handles["/base_heat"]
+    with state.lock:
+        state.apply_base()  # the robot moved to the placement the map shows: it stays
+    assert np.allclose(state.doc.robot.base, result.base)
+    assert "base placement" in studio.view.overlays.shown and not heat._impl.removed
+    with state.lock:
+        state.undo()  # the robot back: the map was for the paths, not for the base; it stays
+        state.undo()  # the step k edit undone: the path the map weighed changed, it goes
+    assert "base placement" not in studio.view.overlays.shown and heat._impl.removed
