@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from cadpath.studio.overlays import Overlays
 from cadpath.studio.state import StudioState
 from cadpath.studio.studio import Studio
