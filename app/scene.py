@@ -223,7 +223,7 @@ class SceneView:
         keys: list[tuple[int, int]] = []
         points: list[list[float]] = []
         if name is not None:
-            for si, seg in enumerate(self.state._path(self.state.doc, name).segments):
+            for si, seg in enumerate(self.state.path(name).segments):
                 for ki, point in enumerate(seg.points):
                     if si > 0 and ki == 0:
                         continue  # a junction is drawn once, as the end of the previous segment
@@ -260,7 +260,7 @@ class SceneView:
 
     def _select_key(self, name: str, segment: int, index: int, event: Any) -> None:
         self.selected_key = (name, segment, index)
-        point = self.state._path(self.state.doc, name).segments[segment].points[index]
+        point = self.state.path(name).segments[segment].points[index]
         if self.gizmo is not None:
             self.gizmo.remove()
         self.gizmo = self.server.scene.add_transform_controls(
@@ -465,7 +465,7 @@ class SceneView:
         names = self.state.path_names()
         refs = []
         if name in names:
-            refs = [(s.part, s.edge) for s in self.state._path(self.state.doc, name).segments if s.kind == "edge"]
+            refs = [(s.part, s.edge) for s in self.state.path(name).segments if s.kind == "edge"]
         key = str(refs)
         if key == self.edges_key:
             return

@@ -25,7 +25,7 @@ LAYERS = [
     {"cad"},
     {"path"},
     {"budget", "isolation"},
-    {"checks", "errors", "options", "tolerances", "data", "assets"},
+    {"checks", "errors", "limits", "options", "tolerances", "data", "assets"},
 ]
 
 

@@ -5,6 +5,8 @@ escapes and nothing returns NaN or infinity."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -95,3 +97,28 @@ def test_a_public_function_answers_hostile_arguments_by_name(name, a, b, c):
 def test_the_readme_names_exist():
     assert callable(cadpath.optimize_tool_rotation) and callable(cadpath.optimize_base)
     assert callable(cadpath.plan_timing) and callable(cadpath.cycle_time)
+
+
+def test_every_limit_is_the_same_in_the_schema_the_state_and_its_message():
+    """The ranges of cadpath.limits are the schema's bounds and the studio's refusals."""
+    from cadpath import limits
+    from cadpath.project.schema import SegmentDoc
+
+    schema = SegmentDoc.model_json_schema()["properties"]
+    for field, limit in (("step", limits.STEP), *((k, v) for k, v in limits.PROCESS_ANGLES.items())):
+        bounds = schema[field]
+        low_key = "exclusiveMinimum" if limit.low_open else "minimum"
+        assert bounds[low_key] == limit.low and bounds["maximum"] == limit.high, field
+    assert limits.STEP.message(0.0) == "step k must be more than 0 and at most 10000 mm, got 0 mm"
+    assert limits.LEAD.message(120.0) == "lead must be within +-90 deg, got 120 deg"
+    assert limits.TOLERANCE.message(2.0) == "chord tolerance must be between 0 (none) and 1000 mm, got 2000 mm"
+    for limit in (limits.STEP, limits.TOLERANCE, limits.APPROACH, limits.TCP_LENGTH, *limits.PROCESS_ANGLES.values()):
+        for bad in (limit.low - 1.0, limit.high * 1.01 + 1e-9, float("nan"), float("inf"), "x", None, True):
+            with pytest.raises(ValueError, match=re.escape(f"{limit.name} must be {limit.rule}")):
+                limit.check(bad)
+        assert limit.check(limit.high) == limit.high
+        if not limit.low_open:
+            assert limit.check(limit.low) == limit.low
+        else:
+            with pytest.raises(ValueError):
+                limit.check(limit.low)

@@ -201,7 +201,7 @@ class OptimisePanel(Panel):
         tiles = self.studio.server.scene.add_mesh_trimesh(
             "/base_heat", _floor_tiles(heat[:, :2], float(step) * 0.92, z, colors)
         )
-        weighed = [n.strip() for n in self.state.base_search[0].split(",")] if self.state.base_search else []
+        weighed = [n.strip() for n in self.state.base_search.paths.split(",")] if self.state.base_search else []
         state = self.state
         best = self.studio.server.scene.add_frame(
             "/base_best",
@@ -326,7 +326,7 @@ class TimingPanel(Panel):
             return
         q, k = self.state.timed_joints(at)
         self.studio.view.draw_robot(q)
-        path = self.state.timing[1].path
+        path = self.state.timing.cycle.path
         self.studio.set_status(
             f"program time {at:.2f} s of {path.duration:.2f} s: target {k}, {path.tcp_speed[k] * 1e3:.1f} mm/s"
         )
@@ -334,7 +334,7 @@ class TimingPanel(Panel):
     def _on_play_timing(self, event: Any) -> None:
         if self.state.timing is None:
             raise StudioError("time the program first ('Time the program')")
-        duration = self.state.timing[1].path.duration
+        duration = self.state.timing.cycle.path.duration
         start = 0.0 if float(self.timeline.value) >= duration - 1e-6 else float(self.timeline.value)
         clock = [time.perf_counter(), start]  # wall time and program time at the last frame
         self.playback_log = [(clock[0], start)]
@@ -432,7 +432,7 @@ class SimulatePanel(Panel):
     def _replay_run(self) -> Any:
         if self.state.simulation is None:
             raise StudioError("run a simulation first")
-        runs = self.state.simulation[1]
+        runs = self.state.simulation.runs
         return (
             runs["none"]
             if self.replay_which.value == "uncontrolled"
@@ -442,7 +442,7 @@ class SimulatePanel(Panel):
     def _show_sample(self, k: int) -> None:
         if self.state.simulation is None:
             return
-        name = self.state.simulation[0]
+        name = self.state.simulation.path
         run = self._replay_run()
         k = int(np.clip(k, 0, len(run.time) - 1))
         pos, z, q = self.state.replay_state(name, run, k)

@@ -90,7 +90,7 @@ class BuildPanel(Panel):
         name = self.state.selected_path
         if name is None:
             return missing
-        segments = self.state._path(self.state.doc, name).segments
+        segments = self.state.path(name).segments
         return getattr(segments[0], key) if segments else missing
 
     def _set(self, what: str, shown: str | None = None, **options: Any) -> str:

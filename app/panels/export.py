@@ -6,6 +6,7 @@ from typing import Any
 
 from cadpath.export import ExportOptions
 from cadpath.export.calibration import parse_joints, parse_taught
+from cadpath.limits import APPROACH
 from cadpath.options import ARCS, ROTATIONS, TABLE_UNITS
 
 from ..state import StudioError
@@ -86,9 +87,7 @@ class ExportPanel(Panel):
 
     def _set_approach(self, value: Any) -> str:
         mm = float(value)
-        if not 0.0 <= mm <= 1000.0:
-            raise StudioError(f"approach distance must be between 0 and 1000 mm, got {mm:g}")
-        self.state.approach = mm / 1000.0
+        self.state.approach = APPROACH.check(mm / 1e3, StudioError)
         self.studio.view.draw_paths()
         return f"approach / retract {mm:g} mm"
 
@@ -109,7 +108,7 @@ class ExportPanel(Panel):
         name = self.state.selected_path
         if name is None:
             return "**Writes:** nothing yet: no path (Station tab: New path)."
-        path = self.state._path(self.state.doc, name)
+        path = self.state.path(name)
         if not path.segments:
             return f"**Writes:** nothing: path **{name}** has no segments yet (Build tab)."
         choice = str(self.export_frame.value)

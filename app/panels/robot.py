@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from cadpath.limits import BASE_YAW, TCP_LENGTH
 from cadpath.options import MODELS
 
 from ..state import StudioError
@@ -124,17 +125,13 @@ class RobotPanel(Panel):
         return f"robot base at {tuple(round(float(v), 3) for v in xyz)} mm (undo to go back)"
 
     def _set_base_yaw(self, value: Any) -> str:
-        yaw = float(value)
-        if not (np.isfinite(yaw) and abs(yaw) <= 360.0):
-            raise StudioError(f"the base yaw must be within +-360 deg, got {value!r}")
+        yaw = BASE_YAW.check(value, StudioError)
         base = with_base_yaw(self._base(), yaw)
         self.state.set_robot(base=base, label="robot base yaw")
         return f"robot base yaw {yaw:g} deg (undo to go back)"
 
     def _set_tcp_z(self, value: Any) -> str:
-        z = float(value)
-        if not (np.isfinite(z) and 0.0 <= z <= 2000.0):
-            raise StudioError(f"the TCP length must be between 0 and 2000 mm, got {value!r}")
+        z = TCP_LENGTH.check(float(value) / 1e3, StudioError) * 1e3
         tcp = np.asarray(self.state.doc.robot.tcp, dtype=np.float64).copy()
         tcp[2, 3] = z / 1e3
         self.state.set_robot(tcp=tcp, label="TCP length")
@@ -173,7 +170,7 @@ class RobotPanel(Panel):
             for d in report.detail
             if str(d).startswith("tool tip ") and " mm inside" in str(d)
         ]
-        flat = any(s.projection == "none" for s in self.state._path(self.state.doc, name).segments)
+        flat = any(s.projection == "none" for s in self.state.path(name).segments)
         self.fix_tip.visible = bool(inside) and flat
         if inside and flat:
             self.fix_tip.label = f"Put the targets on the surface ({len(inside)} up to {max(inside):.1f} mm inside)"

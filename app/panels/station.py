@@ -169,7 +169,7 @@ class StationPanel(Panel):
             what = f"its paths ({', '.join(users)}) move to the world frame. " if users else ""
             what += "Undo brings it back."
         else:
-            n = len(self.state._path(doc, name).segments)
+            n = len(self.state.path(name).segments)
             what = f"its {n} segment{'' if n == 1 else 's'} go with it. Undo brings it back."
         gui = client.gui
         with gui.add_modal(f"Delete {kind} {name!r}?") as modal:
@@ -310,7 +310,7 @@ class StationPanel(Panel):
         if name is None:
             text = "No path. Choose a mode and click on the cell, or 'New path'."
         else:
-            path = self.state._path(self.state.doc, name)
+            path = self.state.path(name)
             lines = [f"**{name}** (frame {path.frame or 'world'})", ""]
             for i, s in enumerate(path.segments[:50]):
                 extra = " from surface normals" if s.normals is not None else ""

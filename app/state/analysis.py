@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,6 +14,35 @@ from cadpath.checks import FloatArray
 from cadpath.options import CONTROLLERS
 
 from .document import DocumentState, StudioError
+
+
+class TimedPath(NamedTuple):
+    """The last timing: the path and its :class:`cadpath.timing.CycleTime`."""
+
+    path: str
+    cycle: Any
+
+
+class BaseSearch(NamedTuple):
+    """The last base placement: the paths weighed ("seam, plate_edge") and the
+    :class:`cadpath.optimize.base.BaseResult`."""
+
+    paths: str
+    result: Any
+
+
+class RotationSearch(NamedTuple):
+    """The last tool-rotation search: the path and its :class:`cadpath.optimize.RotationResult`."""
+
+    path: str
+    result: Any
+
+
+class SimulationRuns(NamedTuple):
+    """The last force-control runs: the path and the runs by controller."""
+
+    path: str
+    runs: dict[str, Any]
 
 
 class Analysis(DocumentState):
@@ -37,15 +66,16 @@ class Analysis(DocumentState):
         """Approach / retract distance along the tool axis [m], drawn and used by the export."""
         self.last_export: Any = None
         """The last :class:`cadpath.export.ExportResult` (its executed poses are drawn)."""
-        self.simulation: tuple[str, dict[str, Any]] | None = None
-        self.optimization: tuple[str, Any] | None = None
-        """The last tool-rotation search: (path, :class:`cadpath.optimize.RotationResult`)."""
-        self.timing: tuple[str, Any] | None = None
-        """The last timing: (path name, :class:`cadpath.timing.CycleTime`)."""
+        self.simulation: SimulationRuns | None = None
+        """The last force-control runs."""
+        self.optimization: RotationSearch | None = None
+        """The last tool-rotation search."""
+        self.timing: TimedPath | None = None
+        """The last timing."""
         self.pins: dict[str, dict[int, float]] = {}
         """Tool angles [deg] pinned at targets, per path, for the rotation search."""
-        self.base_search: tuple[str, Any] | None = None
-        """The last base placement: (path name, :class:`cadpath.optimize.base.BaseResult`)."""
+        self.base_search: BaseSearch | None = None
+        """The last base placement."""
         self.job: str | None = None
         """The search running now (one per document at a time), or None."""
         self.job_done = 0.0
@@ -121,7 +151,7 @@ class Analysis(DocumentState):
             )
         except TimingError as err:
             raise StudioError(f"timing refused: {err}") from err
-        self.timing = (name, result)
+        self.timing = TimedPath(name, result)
         return result
 
     def timed_joints(self, at: float) -> tuple[FloatArray, int]:
@@ -129,7 +159,7 @@ class Analysis(DocumentState):
         targets) and the target passed last."""
         if self.timing is None:
             raise StudioError("time the path first")
-        path = self.timing[1].path
+        path = self.timing.cycle.path
         t = np.clip(float(at), 0.0, path.duration)
         k = int(np.clip(np.searchsorted(path.t, t, side="right") - 1, 0, len(path.t) - 1))
         if k + 1 >= len(path.t) or path.t[k + 1] <= path.t[k]:
@@ -178,7 +208,7 @@ class Analysis(DocumentState):
 
         result = self._run_job(f"the rotation search of {name!r}", gather, work, on_progress)
         with self.lock:
-            self.optimization = (name, result)
+            self.optimization = RotationSearch(name, result)
         return result
 
     def pin_angle(self, name: str, target: int, angle_deg: float) -> None:
@@ -223,14 +253,14 @@ class Analysis(DocumentState):
 
         result = self._run_job(f"the base placement of {', '.join(map(repr, names))}", gather, work, on_progress)
         with self.lock:
-            self.base_search = (", ".join(names), result)
+            self.base_search = BaseSearch(", ".join(names), result)
         return result
 
     def apply_base(self) -> None:
         """Move the robot to the last base placement's result (undoable)."""
         if self.base_search is None:
             raise StudioError("run the base placement first")
-        self.set_robot(base=self.base_search[1].base, label="robot base (placement)")
+        self.set_robot(base=self.base_search.result.base, label="robot base (placement)")
 
     def apply_rotation(self) -> None:
         """Store the last optimisation's angles in its path (undoable)."""
@@ -258,7 +288,7 @@ class Analysis(DocumentState):
             raise StudioError(f"the controlled run uses 'pi' or 'fuzzy-pi', got {controller!r}")
         length = float(d.targets.s[-1])
         runs = {c: simulate(length, c, settings, gains, target_s=d.targets.s) for c in ("none", controller)}
-        self.simulation = (name, runs)
+        self.simulation = SimulationRuns(name, runs)
         return runs
 
     def replay_state(

@@ -142,6 +142,10 @@ class DocumentState:
         own = self.session(self.acting if owner is None else owner).path
         return own if own is not None and own in {p.name for p in self.doc.paths} else self._selected
 
+    def path(self, name: str | None) -> PathDoc:
+        """The current document's path named ``name`` (a refusal naming the paths if there is none)."""
+        return self._path(self.doc, name)
+
     def _path(self, doc: ProjectDoc, name: str | None) -> PathDoc:
         """The path named ``name`` of ``doc``."""
         for p in doc.paths:

@@ -14,6 +14,7 @@ import numpy as np
 from cadpath.cell import MESH_FORMATS, CellError, load_mesh
 from cadpath.cell.meshes import STEP_FORMATS
 from cadpath.errors import CadpathError
+from cadpath.limits import PROCESS_ANGLES, STEP, TOLERANCE
 from cadpath.options import MODELS, ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES, UNITS
 from cadpath.project import ProjectDoc
 from cadpath.project.schema import CellPartDoc, PathDoc
@@ -26,7 +27,7 @@ MAX_UPLOAD = 50 * 1024 * 1024
 #: A part larger or smaller than this across is probably in other units [m].
 PLAUSIBLE_SIZE = (0.002, 10.0)
 #: Process angle limits [deg].
-ANGLE_LIMITS = {"lead_deg": 90.0, "tilt_deg": 90.0, "spin_deg": 180.0}
+ANGLE_LIMITS = {key: limit.high for key, limit in PROCESS_ANGLES.items()}
 
 
 def _choice(what: str, value: Any, allowed: tuple[str, ...]) -> str:
@@ -371,14 +372,14 @@ class Station(DocumentState):
         for key, value in (process or {}).items():
             if key == "tool_x":
                 _choice("tool x", value, TOOL_X_MODES)
-            elif key not in ANGLE_LIMITS or not (np.isfinite(value) and abs(value) <= ANGLE_LIMITS[key]):
-                raise StudioError(
-                    f"{key.replace('_deg', '')} must be within +-{ANGLE_LIMITS.get(key, 0):g} deg, got {value!r}"
-                )
-        if tolerance is not None and not (np.isfinite(tolerance) and 0.0 <= tolerance <= 1.0):
-            raise StudioError(f"chord tolerance must be between 0 (none) and 1000 mm, got {tolerance * 1e3:g} mm")
-        if step is not None and not (np.isfinite(step) and 0.0 < step <= 10.0):
-            raise StudioError(f"step k must be more than 0 and at most 10000 mm, got {step * 1e3:g} mm")
+            elif key not in PROCESS_ANGLES:
+                raise StudioError(f"process setting must be one of tool_x, {', '.join(PROCESS_ANGLES)}, got {key!r}")
+            else:
+                PROCESS_ANGLES[key].check(value, StudioError)
+        if tolerance is not None:
+            TOLERANCE.check(tolerance, StudioError)
+        if step is not None:
+            STEP.check(step, StudioError)
         if spacing is not None:
             _choice("spacing", spacing, SPACINGS)
         if orientation is not None:

@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from cadpath.checks import FloatArray
 from cadpath.errors import CadpathError
 from cadpath.export.motion import ArcSpan, Move, program_moves
+from cadpath.limits import APPROACH, PAYLOAD
 
 #: Default TCP speed limit [m/s]: the UR3/UR5/UR10 data sheets give a typical tool speed of 1 m/s.
 MAX_TCP_SPEED = 1.0
@@ -87,10 +88,8 @@ class ExportJob:
             raise ExportError(f"joint speed must be in (0, pi] rad/s, got {self.joint_speed!r}")
         if self.blend < 0 or not np.isfinite(self.blend):
             raise ExportError(f"blend radius must be >= 0 m, got {self.blend!r}")
-        if self.approach < 0 or not np.isfinite(self.approach) or self.approach > 1.0:
-            raise ExportError(f"approach distance must be between 0 and 1000 mm, got {self.approach * 1e3!r} mm")
-        if not (0 <= self.payload <= 100) or not np.isfinite(self.payload):
-            raise ExportError(f"payload must be between 0 and 100 kg, got {self.payload!r}")
+        APPROACH.check(self.approach, ExportError)
+        PAYLOAD.check(self.payload, ExportError)
         if len(self.poses) == 0:
             raise ExportError("there are no targets to export")
         for label, q in (("q_approach", self.q_approach), ("home", self.home)):

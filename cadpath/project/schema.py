@@ -15,6 +15,7 @@ from typing import Annotated, Final, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from cadpath.limits import LEAD, SPIN, STEP, TILT, TOLERANCE
 from cadpath.options import Model, Orientation, Projection, Spacing, ToolX, Units
 
 FORMAT: Final = "cadpath-project"
@@ -124,18 +125,20 @@ class SegmentDoc(_Model):
         default_factory=list, description="key points [m]; none for an edge segment"
     )
     normals: Annotated[list[Vec3], Field(min_length=2, max_length=2)] | None = None
-    step: float = Field(default=0.005, gt=0.0, le=10.0, description="k [m]")
+    step: float = Field(default=0.005, gt=STEP.low, le=STEP.high, description="k [m]")
     spacing: Spacing = "paper"
     orientations: Annotated[list[Quat], Field(min_length=1, max_length=3)] | None = None
     orientation: Orientation = "slerp"
-    tolerance: float | None = Field(default=None, gt=0.0, le=1.0, description="largest chord error [m]")
+    tolerance: float | None = Field(
+        default=None, gt=TOLERANCE.low, le=TOLERANCE.high, description="largest chord error [m]"
+    )
     angle_tolerance_deg: float | None = Field(
         default=None, gt=0.0, le=180.0, description="largest tool turn between neighbouring targets [deg]"
     )
     tool_x: ToolX = "keys"
-    lead_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="lean within the plane of travel [deg]")
-    tilt_deg: float = Field(default=0.0, ge=-90.0, le=90.0, description="sideways lean [deg]")
-    spin_deg: float = Field(default=0.0, ge=-180.0, le=180.0, description="turn about the tool axis [deg]")
+    lead_deg: float = Field(default=0.0, ge=LEAD.low, le=LEAD.high, description="lean within the plane of travel [deg]")
+    tilt_deg: float = Field(default=0.0, ge=TILT.low, le=TILT.high, description="sideways lean [deg]")
+    spin_deg: float = Field(default=0.0, ge=SPIN.low, le=SPIN.high, description="turn about the tool axis [deg]")
     projection: Projection = Field(
         default="none",
         description="targets moved onto the cell's surface: along the tool axis, or to the closest point; "
