@@ -4,15 +4,114 @@ from __future__ import annotations
 
 import numpy as np
 
+from cadpath.export.format import Format
 from cadpath.export.job import ExportJob
 from cadpath.export.motion import Move, blend_radii, named_points
-from cadpath.export.names import Namer, point_prefix
+from cadpath.export.names import Language, Namer, point_prefix
 from cadpath.export.rotations import euler_zyx_deg
 
 SEPARATOR = ";=== cadpath: end of .src, start of .dat ===\n"
 _MM = 1000.0
 _DIGITS = 6  # positions [mm]
 _APO_QUANTUM = 1e-3  # approximation distances [mm], printed with 3 decimals
+
+
+_WORDS = [
+    "DEF",
+    "END",
+    "DEFDAT",
+    "ENDDAT",
+    "DEFFCT",
+    "ENDFCT",
+    "IF",
+    "THEN",
+    "ELSE",
+    "ENDIF",
+    "FOR",
+    "TO",
+    "STEP",
+    "ENDFOR",
+    "WHILE",
+    "ENDWHILE",
+    "REPEAT",
+    "UNTIL",
+    "LOOP",
+    "ENDLOOP",
+    "SWITCH",
+    "CASE",
+    "DEFAULT",
+    "ENDSWITCH",
+    "GOTO",
+    "HALT",
+    "WAIT",
+    "SEC",
+    "INTERRUPT",
+    "TRIGGER",
+    "WHEN",
+    "DISTANCE",
+    "DELAY",
+    "DO",
+    "DECL",
+    "GLOBAL",
+    "PUBLIC",
+    "CONST",
+    "STRUC",
+    "ENUM",
+    "SIGNAL",
+    "CHANNEL",
+    "EXT",
+    "EXTFCT",
+    "RETURN",
+    "CONTINUE",
+    "EXIT",
+    "BRAKE",
+    "RESUME",
+    "TRUE",
+    "FALSE",
+    "AND",
+    "OR",
+    "NOT",
+    "EXOR",
+    "B_AND",
+    "B_OR",
+    "B_NOT",
+    "B_EXOR",
+    "IN",
+    "OUT",
+    "LIN",
+    "PTP",
+    "CIRC",
+    "LIN_REL",
+    "PTP_REL",
+    "CIRC_REL",
+    "SPLINE",
+    "SPL",
+    "SLIN",
+    "SCIRC",
+    "SPTP",
+    "ENDSPLINE",
+    "BAS",
+    "INI",
+    "INT",
+    "REAL",
+    "BOOL",
+    "CHAR",
+    "FRAME",
+    "POS",
+    "E6POS",
+    "AXIS",
+    "E6AXIS",
+    "HOME",
+    "XHOME",
+    "C_DIS",
+    "C_PTP",
+    "C_ORI",
+    "C_VEL",
+    "ON",
+    "ERROR",
+]
+#: The language's rules for identifiers.
+LANGUAGE = Language.of("krl", 24, _WORDS, case_sensitive=False)
 
 
 def _frames(poses: np.ndarray) -> list[str]:
@@ -34,7 +133,7 @@ _E6 = ",E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}"
 
 
 def _names(job: ExportJob) -> tuple[Namer, str, str]:
-    names = Namer("krl")
+    names = Namer(LANGUAGE)
     prog = names.name(job.name, "path")
     return names, prog, point_prefix(names, ("XP", "XPT", "XCP"))
 
@@ -120,3 +219,6 @@ def split_krl(text: str) -> tuple[str, str]:
     """The ``.src`` and ``.dat`` parts of :func:`krl` output."""
     src, dat = text.split(SEPARATOR)
     return src, dat
+
+
+FORMAT = Format("krl", "KUKA KRL program (.src and .dat)", krl, (".src", ".dat"), LANGUAGE, split=split_krl)

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from cadpath.export.format import Format
 from cadpath.export.job import ExportJob
 from cadpath.export.motion import Move, blend_radii, named_points
-from cadpath.export.names import Namer, point_prefix
+from cadpath.export.names import Language, Namer, point_prefix
 from cadpath.export.rotations import quaternions
 from cadpath.timing.cycle import JointMoves
 
@@ -14,6 +15,121 @@ EXTAX = "[9E9,9E9,9E9,9E9,9E9,9E9]"
 _MM = 1000.0
 _DIGITS = 6  # positions [mm]
 _ZONE_QUANTUM = 1e-3  # zone sizes [mm], printed with 3 decimals
+
+
+_WORDS = [
+    "ALIAS",
+    "AND",
+    "BACKWARD",
+    "CASE",
+    "CONNECT",
+    "CONST",
+    "DEFAULT",
+    "DIV",
+    "DO",
+    "ELSE",
+    "ELSEIF",
+    "ENDFOR",
+    "ENDFUNC",
+    "ENDIF",
+    "ENDMODULE",
+    "ENDPROC",
+    "ENDRECORD",
+    "ENDTEST",
+    "ENDTRAP",
+    "ENDWHILE",
+    "ERROR",
+    "EXIT",
+    "FALSE",
+    "FOR",
+    "FROM",
+    "FUNC",
+    "GOTO",
+    "IF",
+    "INOUT",
+    "LOCAL",
+    "MOD",
+    "MODULE",
+    "NOSTEPIN",
+    "NOT",
+    "NOVIEW",
+    "OR",
+    "PERS",
+    "PROC",
+    "RAISE",
+    "READONLY",
+    "RECORD",
+    "RETRY",
+    "RETURN",
+    "STEP",
+    "SYSMODULE",
+    "TEST",
+    "THEN",
+    "TO",
+    "TRAP",
+    "TRUE",
+    "TRYNEXT",
+    "UNDO",
+    "VAR",
+    "VIEWONLY",
+    "WHILE",
+    "WITH",
+    "XOR",
+    "main",
+    "MoveL",
+    "MoveJ",
+    "MoveC",
+    "MoveAbsJ",
+    "MoveLDO",
+    "MoveJDO",
+    "ConfL",
+    "ConfJ",
+    "SingArea",
+    "AccSet",
+    "VelSet",
+    "WaitTime",
+    "Stop",
+    "robtarget",
+    "jointtarget",
+    "tooldata",
+    "wobjdata",
+    "speeddata",
+    "zonedata",
+    "loaddata",
+    "confdata",
+    "pose",
+    "pos",
+    "orient",
+    "num",
+    "bool",
+    "string",
+    "fine",
+    "tool0",
+    "wobj0",
+    "load0",
+    "z0",
+    "z1",
+    "z5",
+    "z10",
+    "z20",
+    "v5",
+    "v10",
+    "v20",
+    "v50",
+    "v100",
+    "v200",
+    "v500",
+    "v1000",
+    "vmax",
+    "Offs",
+    "RelTool",
+    "CRobT",
+    "CJointT",
+    "TPWrite",
+    "TPErase",
+]
+#: The language's rules for identifiers.
+LANGUAGE = Language.of("rapid", 32, _WORDS, case_sensitive=False)
 
 
 def _vec(values: np.ndarray, digits: int = _DIGITS) -> str:
@@ -32,7 +148,7 @@ def rapid(job: ExportJob) -> str:
     is rounded down at the printed precision and at most half the distance to each neighbouring
     move's end, so neighbouring zones never overlap; the first and last moves are ``fine``.
     """
-    names = Namer("rapid")
+    names = Namer(LANGUAGE)
     module = names.name(job.name, "path")
     routine = names.name(job.name, "path", suffix="_run")
     wobj = names.name(job.frame_name, "wobj")
@@ -109,3 +225,6 @@ def rapid(job: ExportJob) -> str:
     lines.append("  ENDPROC")
     lines.append("ENDMODULE")
     return "\n".join(lines) + "\n"
+
+
+FORMAT = Format("rapid", "ABB RAPID module", rapid, (".mod",), LANGUAGE)

@@ -1,41 +1,38 @@
-"""The formats: one entry per language, ``(write, file ending, what it writes)``, and the calls
-that read it. Each writer is a pure function ``(job, **options) -> text``."""
+"""The formats, collected from the modules that declare them (one :class:`~cadpath.export.format.Format`
+each). A new format is its module with its ``FORMAT`` and one line here."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
+from cadpath.export import krl, rapid, tables, urscript
+from cadpath.export.format import Format
 from cadpath.export.job import ExportError, ExportJob
-from cadpath.export.krl import krl
-from cadpath.export.rapid import rapid
-from cadpath.export.tables import table_csv, table_json
-from cadpath.export.urscript import urscript
 
-_FORMATS: dict[str, tuple[Callable[..., str], str, str]] = {
-    "csv": (table_csv, ".csv", "target table, CSV (units m/mm; quaternion, Euler or rotation vector)"),
-    "json": (table_json, ".json", "target table, JSON"),
-    "urscript": (urscript, ".script", "Universal Robots URScript program"),
-    "rapid": (rapid, ".mod", "ABB RAPID module"),
-    "krl": (krl, ".src", "KUKA KRL program (.src and .dat)"),
-}
+#: Every format by name, in the order the CLI and the studio offer them.
+FORMATS: dict[str, Format] = {f.name: f for f in (*tables.FORMATS, urscript.FORMAT, rapid.FORMAT, krl.FORMAT)}
+
+
+def get_format(fmt: str) -> Format:
+    """The format named ``fmt``, or a refusal naming the formats."""
+    if fmt not in FORMATS:
+        raise ExportError(f"unknown export format {fmt!r}; formats: {', '.join(FORMATS)}")
+    return FORMATS[fmt]
 
 
 def formats() -> dict[str, str]:
     """Format names and what they write."""
-    return {name: desc for name, (_, _, desc) in _FORMATS.items()}
+    return {name: f.description for name, f in FORMATS.items()}
 
 
 def extension(fmt: str) -> str:
-    """The file ending of a format."""
-    return _FORMATS[fmt][1]
+    """The file ending of a format (its first file's)."""
+    return get_format(fmt).extensions[0]
 
 
 def export(job: ExportJob, fmt: str, **options: Any) -> str:
     """Write a job in a format (see :func:`formats`); ``options`` go to the format's function."""
-    if fmt not in _FORMATS:
-        raise ExportError(f"unknown export format {fmt!r}; formats: {', '.join(_FORMATS)}")
-    return _FORMATS[fmt][0](job, **options)
+    return get_format(fmt).write(job, **options)
 
 
-__all__ = ["export", "extension", "formats"]
+__all__ = ["FORMATS", "export", "extension", "formats", "get_format"]

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from cadpath.export.format import Format
 from cadpath.export.job import ExportError, ExportJob
 from cadpath.export.rotations import ROTATIONS, convert
 from cadpath.path.targets import Targets
@@ -105,3 +106,14 @@ def read_targets_csv(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pos = np.column_stack([cols["x_m"], cols["y_m"], cols["z_m"]])
     quat = np.column_stack([cols["qw"], cols["qx"], cols["qy"], cols["qz"]])
     return cols["segment"].astype(np.int64), pos, quat
+
+
+CSV = Format(
+    "csv",
+    "target table, CSV (units m/mm; quaternion, Euler or rotation vector)",
+    table_csv,
+    (".csv",),
+    options=("units", "rotation"),
+)
+JSON = Format("json", "target table, JSON", table_json, (".json",), options=("units", "rotation"))
+FORMATS = (CSV, JSON)

@@ -5,13 +5,114 @@ from __future__ import annotations
 
 import numpy as np
 
+from cadpath.export.format import Format
 from cadpath.export.job import ExportJob
 from cadpath.export.motion import blend_radii
-from cadpath.export.names import Namer
+from cadpath.export.names import Language, Namer
 from cadpath.export.rotations import rotvecs
 
 _DIGITS = 9  # positions [m] and rotation vectors [rad]
 _R_QUANTUM = 1e-6  # blend radii [m], printed with 6 decimals
+
+
+_WORDS = [
+    "def",
+    "end",
+    "if",
+    "elif",
+    "else",
+    "while",
+    "for",
+    "in",
+    "return",
+    "thread",
+    "run",
+    "join",
+    "kill",
+    "halt",
+    "sec",
+    "global",
+    "local",
+    "and",
+    "or",
+    "not",
+    "xor",
+    "True",
+    "False",
+    "None",
+    "break",
+    "continue",
+    "pass",
+    "enter_critical",
+    "exit_critical",
+    "movej",
+    "movel",
+    "movep",
+    "movec",
+    "servoj",
+    "servoc",
+    "speedj",
+    "speedl",
+    "stopj",
+    "stopl",
+    "sleep",
+    "sync",
+    "textmsg",
+    "popup",
+    "set_tcp",
+    "get_tcp_offset",
+    "set_payload",
+    "set_payload_mass",
+    "set_payload_cog",
+    "set_tool_voltage",
+    "set_gravity",
+    "pose_trans",
+    "pose_inv",
+    "pose_add",
+    "pose_sub",
+    "pose_dist",
+    "pose_interpolate",
+    "get_actual_tcp_pose",
+    "get_actual_joint_positions",
+    "get_target_tcp_pose",
+    "get_forward_kin",
+    "get_inverse_kin",
+    "is_within_safety_limits",
+    "p",
+    "interpolate_pose",
+    "point_dist",
+    "norm",
+    "sqrt",
+    "sin",
+    "cos",
+    "tan",
+    "atan2",
+    "pow",
+    "floor",
+    "ceil",
+    "d2r",
+    "r2d",
+    "length",
+    "to_num",
+    "to_str",
+    "rpy2rotvec",
+    "rotvec2rpy",
+    "set_digital_out",
+    "get_digital_in",
+    "set_standard_digital_out",
+    "force_mode",
+    "end_force_mode",
+    "zero_ftsensor",
+    "freedrive_mode",
+    "end_freedrive_mode",
+    "teach_mode",
+    "end_teach_mode",
+    "frame",
+    "tcp",
+    "home",
+]
+#: The language's rules for identifiers.
+LANGUAGE = Language.of("urscript", 63, _WORDS, case_sensitive=True)
 
 
 def _pose(values: np.ndarray) -> str:
@@ -37,7 +138,7 @@ def urscript(job: ExportJob) -> str:
     neighbouring blends never overlap; the approach point, the first and last target and the
     retract point are reached exactly (r = 0).
     """
-    names = Namer("urscript")
+    names = Namer(LANGUAGE)
     prog = names.name(job.name, "path")
     frame = names.name(job.frame_name, "wobj")
     moves = job.moves()
@@ -87,3 +188,6 @@ def urscript(job: ExportJob) -> str:
         lines.append(f"  movej({_joints(job.home)}, a={qa:.6f}, v={qv:.6f})  # home")
     lines.append("end")
     return "\n".join(lines) + "\n"
+
+
+FORMAT = Format("urscript", "Universal Robots URScript program", urscript, (".script",), LANGUAGE)

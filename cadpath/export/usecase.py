@@ -16,9 +16,7 @@ import numpy as np
 from cadpath.checks import FloatArray
 from cadpath.export.calibration import Calibration, calibrate
 from cadpath.export.job import MAX_TCP_SPEED, ExportError, ExportJob
-from cadpath.export.krl import split_krl
 from cadpath.export.motion import ArcSpan
-from cadpath.export.names import Namer, ascii_identifier
 from cadpath.path.circle import circle_from_points
 from cadpath.path.frames import invert_pose
 from cadpath.path.poses import approach_line
@@ -26,9 +24,6 @@ from cadpath.robot.controller import controller_base
 
 #: Spacing of the checked poses along the approach and retract lines [m].
 APPROACH_CHECK_STEP = 0.005
-
-#: Formats that are programs in a robot language (named by :class:`~cadpath.export.names.Namer`).
-_LANGUAGES = ("urscript", "rapid", "krl")
 
 
 @dataclass(frozen=True)
@@ -175,9 +170,9 @@ def _checked_home(project: Any, options: ExportOptions, report: Any, checker: An
 
 def file_stem(name: str, fmt: str) -> str:
     """The file name stem of an export: the program's name in its language (KRL: DEF name = file name)."""
-    if fmt in _LANGUAGES:
-        return Namer(fmt).name(name, "path")
-    return ascii_identifier(name, "path")
+    from cadpath.export.registry import get_format
+
+    return get_format(fmt).stem(name)
 
 
 def export_path(
@@ -297,14 +292,9 @@ def export_path(
         unreachable=tuple(bad),
         notes=tuple(notes),
     )
-    from cadpath.export.registry import export, extension
+    from cadpath.export.registry import get_format
 
-    table = {"units": options.units, "rotation": options.rotation} if options.fmt in ("csv", "json") else {}
-    text = export(job, options.fmt, **table)
-    stem = file_stem(name, options.fmt)
-    if options.fmt == "krl":
-        src, dat = split_krl(text)
-        files: tuple[tuple[str, str], ...] = ((f"{stem}.src", src), (f"{stem}.dat", dat))
-    else:
-        files = ((f"{stem}{extension(options.fmt)}", text),)
+    fmt = get_format(options.fmt)
+    text = fmt.write(job, **{key: getattr(options, key) for key in fmt.options})
+    files = fmt.files(name, text)
     return ExportResult(files, job, report, n_app, cal, name, executed)
