@@ -34,7 +34,7 @@ from .panels.targets import TargetsPanel
 from .panels.view import ViewPanel
 from .scene import SceneView
 from .state import StudioError, StudioState
-from .state.studio import MAX_UPLOAD
+from .state.studio_state import MAX_UPLOAD
 
 log = logging.getLogger("cadpath.studio")
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 from cadpath.studio.state import StudioState
-from cadpath.studio.state.studio import Pick
+from cadpath.studio.state.studio_state import Pick
 from timing import best_of  # benchmarks/timing.py
 
 from cadpath.cad import read_step

@@ -2,14 +2,14 @@
 
 Run: ``python examples/01_nagata_tables.py``. The computed rows come from eqs 11-20 (with eq. 16's
 start point corrected); the printed rows are the paper's, which eqs 11-16 do not reproduce (see
-``cadpath.path.tables`` and the README).
+``cadpath.path.accuracy`` and the README).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from cadpath.path.tables import printed_tables, table1_sections, table2_sections
+from cadpath.path.accuracy import printed_tables, table1_sections, table2_sections
 
 
 def _row(label: str, values: np.ndarray, fmt: str) -> str:

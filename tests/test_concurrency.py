@@ -92,7 +92,7 @@ def studio(tmp_path):
 
 def _wait_idle(studio, timeout=180.0):
     """Wait until the callbacks queued on viser's thread pool have run and no typed value is still
-    waiting for its field's pause (cadpath.studio.panels.base.SETTLE)."""
+    waiting for its field's pause (cadpath.studio.panels.binding.SETTLE)."""
     for _ in range(2):  # a queued callback may start a field's pause: drain, wait for the fields, again
         done = threading.Event()
         studio.server.gui._thread_executor.submit(done.set)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from cadpath.studio.panels.robot import base_yaw_deg, with_base_yaw
 from cadpath.studio.state import StudioState
-from cadpath.studio.state.studio import DEMO_RECOVERY
+from cadpath.studio.state.studio_state import DEMO_RECOVERY
 from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation

@@ -121,7 +121,7 @@ def test_a_typed_value_is_one_undo_step_and_undo_shows_in_the_field(page, studio
 def test_keys_that_arrive_slowly_are_still_one_undo_step(page, studio):
     """A slow connection: each key arrives after the field's pause, so intermediate values commit,
     but one field's commits in a row are one undo step back to the value before the first key."""
-    from cadpath.studio.panels.base import SETTLE
+    from cadpath.studio.panels.binding import SETTLE
 
     page.get_by_role("tab", name="Robot").click()
     yaw = page.get_by_label("Base yaw (deg)", exact=True)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 from cadpath.studio.state import Pick, StudioError, StudioState, colors_for
-from cadpath.studio.state.studio import MAX_UPLOAD
+from cadpath.studio.state.studio_state import MAX_UPLOAD
 
 from cadpath.errors import CadpathError
 from cadpath.project import read_project

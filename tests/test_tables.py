@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cadpath.path.tables import printed_tables, table1_sections, table2_sections
+from cadpath.path.accuracy import printed_tables, table1_sections, table2_sections
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -13,7 +13,7 @@ import viser.uplot as uplot
 from cadpath.options import CONTROLLERS, RULE_BASES
 
 from ..state import StudioError
-from .base import Panel
+from .binding import Panel
 
 
 def _map_columns(n: int) -> np.ndarray:

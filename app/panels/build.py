@@ -8,8 +8,8 @@ from typing import Any
 
 from cadpath.options import ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_MODES
 
-from ..state.studio import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES
-from .base import Panel
+from ..state.studio_state import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES
+from .binding import Panel
 
 
 class BuildPanel(Panel):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .base import Panel
+from .binding import Panel
 
 #: Installs the keyboard shortcuts in the page once. viser draws HTML with innerHTML, where a
 #: script does not run but an image's error handler does; the handler adds one key listener

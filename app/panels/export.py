@@ -10,7 +10,7 @@ from cadpath.limits import APPROACH
 from cadpath.options import ARCS, ROTATIONS, TABLE_UNITS
 
 from ..state import StudioError
-from .base import Panel
+from .binding import Panel
 
 
 class ExportPanel(Panel):

@@ -10,7 +10,7 @@ from typing import Any
 
 from cadpath.options import UNITS
 
-from .base import Panel
+from .binding import Panel
 
 
 class FilesPanel(Panel):

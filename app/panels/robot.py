@@ -11,7 +11,7 @@ from cadpath.limits import BASE_YAW, TCP_LENGTH
 from cadpath.options import MODELS
 
 from ..state import StudioError
-from .base import Panel
+from .binding import Panel
 
 SIGNS = {"free": 0, "+": 1, "-": -1}
 

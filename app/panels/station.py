@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from cadpath.options import UNITS
 
 from ..state import StudioError
-from .base import Panel
+from .binding import Panel
 
 KINDS = ("part", "frame", "path")
 WORLD = "(world)"

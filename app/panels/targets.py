@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 import viser.uplot as uplot
 
+from cadpath.path.accuracy import table1_sections, table2_sections
 from cadpath.path.kinds import KINDS
-from cadpath.path.tables import table1_sections, table2_sections
 
 from ..state import COLOR_MODES
 from ..state.colors import DEVIATION_STOPS, REASON_COLORS
-from .base import Panel
+from .binding import Panel
 
 #: The reachability legend's labels, in the order shown.
 REASON_LABELS = {

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import Panel
+from .binding import Panel
 
 #: Direction from the look-at point to the camera, and the camera's up, per standard view.
 VIEWS = {

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from cadpath.checks import FloatArray
 from cadpath.options import CONTROLLERS
 
-from .document import DocumentState, StudioError
+from .history import DocumentState, StudioError
 
 
 class TimedPath(NamedTuple):
@@ -25,7 +25,7 @@ class TimedPath(NamedTuple):
 
 class BaseSearch(NamedTuple):
     """The last base placement: the paths weighed ("seam, plate_edge") and the
-    :class:`cadpath.optimize.base.BaseResult`."""
+    :class:`cadpath.optimize.placement.BaseResult`."""
 
     paths: str
     result: Any

@@ -19,7 +19,7 @@ from cadpath.path.kinds import BY_MODE, KINDS
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 from cadpath.project.schema import FrameDoc, PathDoc, SegmentDoc
 
-from .document import DocumentState, StudioError
+from .history import DocumentState, StudioError
 
 MODES = ("off", "frame", *(k.mode for k in KINDS))
 MODE_LABELS = {"off": "Off (view)", "frame": "Frame", **{k.mode: k.label for k in KINDS}}

@@ -21,7 +21,7 @@ from cadpath.path.targets import Targets
 from cadpath.project import Project
 from cadpath.project.schema import PathDoc
 
-from .document import DocumentState, TextOf
+from .history import DocumentState, TextOf
 
 #: Results kept per cache (paths of the current version and of recent undo steps).
 CACHE_SIZE = 512

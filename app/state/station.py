@@ -19,7 +19,7 @@ from cadpath.options import MODELS, ORIENTATIONS, PROJECTIONS, SPACINGS, TOOL_X_
 from cadpath.project import ProjectDoc
 from cadpath.project.schema import CellPartDoc, PathDoc
 
-from .document import DocumentState, StudioError
+from .history import DocumentState, StudioError
 from .picking import _free_name
 
 #: Largest mesh upload [bytes].

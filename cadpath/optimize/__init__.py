@@ -1,6 +1,6 @@
 """Making paths reachable: the tool's free rotation about its own axis (a Viterbi search) and the base placement."""
 
-from cadpath.optimize.base import BaseResult, optimize_base
+from cadpath.optimize.placement import BaseResult, optimize_base
 from cadpath.optimize.rotation import (
     RotationResult,
     RotationWeights,

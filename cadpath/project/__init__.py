@@ -1,6 +1,6 @@
 """The project document: cell parts, work frames, robot placement and paths, as versioned JSON."""
 
-from cadpath.project.build import Project, segment_from_doc, surface_oriented
+from cadpath.project.derive import Project, segment_from_doc, surface_oriented
 from cadpath.project.document import (
     ProjectError,
     clean_temporary_files,

@@ -14,7 +14,7 @@ from cadpath.options import PROJECTIONS
 from cadpath.project import Project
 
 from .analysis import Analysis
-from .document import DocumentState, StudioError
+from .history import DocumentState, StudioError
 from .picking import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES, Pick, Picking
 from .results import Derived, Results
 from .station import MAX_UPLOAD, Station
