@@ -280,7 +280,7 @@ class Picking(DocumentState):
             rotations_from_approach(-np.array(normals), np.tile([1.0, 0.0, 0.0], (len(points), 1)))
         )
         seg = SegmentDoc(
-            kind=kind.kind,  # type: ignore[arg-type]
+            kind=kind.kind,
             points=[p.tolist() for p in points],
             normals=[n.tolist() for n in normals] if kind.normals else None,
             orientations=[q.tolist() for q in quats],

@@ -149,16 +149,7 @@ class Station(DocumentState):
         length = float(self.derived(name).targets.s[-1])
         doc = self.edit(name)
         p = self._path(doc, name)
-        for seg in p.segments:
-            if seg.kind == "edge":
-                seg.reverse = not seg.reverse
-                continue
-            seg.points = seg.points[::-1]
-            if seg.orientations is not None:
-                seg.orientations = seg.orientations[::-1]
-            if seg.normals is not None:
-                seg.normals = seg.normals[::-1]
-        p.segments = p.segments[::-1]
+        p.segments = [seg.reversed() for seg in p.segments[::-1]]
         if p.tool_rotation:
             p.tool_rotation = [[length - s, a] for s, a in p.tool_rotation[::-1]]
         self.commit(doc, f"reverse path {name}")

@@ -1,50 +1,23 @@
-"""The segment kinds as the tools around the library see them: one entry per way of building a
-segment, with its label, colour, key-point count and deviation reference.
+"""The segment kinds as the tools around the library see them: every build mode with its label,
+colour, key-point count and deviation reference, gathered from the segment classes
+(:data:`cadpath.path.segments.SEGMENT_KINDS`, each declaring its ``displays``) and the edge kind
+(built from a STEP part's B-rep, :mod:`cadpath.cad.edges`).
 
 The studio's build modes, the target colours, the legend and the picking rules are all read from
-:data:`KINDS`, so that a new kind touches its positions module, :mod:`cadpath.path.segments`
-(the class), the schema's ``kind`` and this table, and nothing else.
+:data:`KINDS`, so a new kind is its class (and its positions module) and nothing else.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from cadpath.path.segments import SEGMENT_KINDS, Kind
 
+#: The edge kind: a segment following an exact B-rep edge of a STEP part (expanded by the cad layer).
+EDGE = Kind("edge", "edge", "Edge (STEP part)", 1, False, (230, 90, 40), "the exact B-rep edge")
 
-@dataclass(frozen=True)
-class Kind:
-    """One way of building a segment."""
-
-    mode: str
-    """Identifier (the studio's build mode)."""
-    kind: str
-    """The segment document's ``kind``."""
-    label: str
-    key_points: int
-    """Key points clicked for a new segment (one fewer when it continues a path)."""
-    normals: bool
-    """The key points carry the surface normals (the segment stands for the surface)."""
-    color: tuple[int, int, int]
-    deviation: str
-    """What a target's distance is measured from."""
-
-
-KINDS: tuple[Kind, ...] = (
-    Kind("linear", "linear", "Linear", 2, False, (40, 120, 255), "the line through the end points"),
-    Kind("circular", "arc", "Circular", 3, False, (255, 150, 20), "the circle through the three points"),
-    Kind("nagata3", "nagata", "Nagata (3 points)", 3, False, (170, 60, 220), "the circle through the three points"),
-    Kind(
-        "nagata_normals",
-        "nagata",
-        "Nagata (surface normals)",
-        2,
-        True,
-        (20, 180, 160),
-        "the cell's surface (the closest point)",
-    ),
-    Kind("edge", "edge", "Edge (STEP part)", 1, False, (230, 90, 40), "the exact B-rep edge"),
-)
+KINDS: tuple[Kind, ...] = (*(d for cls in SEGMENT_KINDS.values() for d in cls.displays), EDGE)
 BY_MODE: dict[str, Kind] = {k.mode: k for k in KINDS}
+#: Every document ``kind``.
+DOCUMENT_KINDS: tuple[str, ...] = (*SEGMENT_KINDS, EDGE.kind)
 
 
 def kind_of(kind: str, key_points: int, normals: bool) -> Kind:
@@ -53,3 +26,6 @@ def kind_of(kind: str, key_points: int, normals: bool) -> Kind:
         if k.kind == kind and (k.kind != "nagata" or k.normals == normals):
             return k
     raise KeyError(f"no segment kind {kind!r} with {key_points} key points")
+
+
+__all__ = ["BY_MODE", "DOCUMENT_KINDS", "EDGE", "KINDS", "Kind", "kind_of"]

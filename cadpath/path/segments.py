@@ -32,6 +32,24 @@ def _frozen(arr: FloatArray) -> FloatArray:
     return arr
 
 
+@dataclass(frozen=True)
+class Kind:
+    """One way of building a segment."""
+
+    mode: str
+    """Identifier (the studio's build mode)."""
+    kind: str
+    """The segment document's ``kind``."""
+    label: str
+    key_points: int
+    """Key points clicked for a new segment (one fewer when it continues a path)."""
+    normals: bool
+    """The key points carry the surface normals (the segment stands for the surface)."""
+    color: tuple[int, int, int]
+    deviation: str
+    """What a target's distance is measured from."""
+
+
 @dataclass(frozen=True, eq=False)
 class Sample:
     """Targets of one segment before orientation."""
@@ -73,7 +91,11 @@ class Segment:
     """Spin angle [rad] about the resulting tool z."""
 
     kind: ClassVar[str] = ""
+    """The segment document's ``kind``."""
     n_points: ClassVar[tuple[int, ...]] = ()
+    """Key-point counts it takes."""
+    displays: ClassVar[tuple[Kind, ...]] = ()
+    """How the studio offers it: one build mode each (label, colour, clicks, what it stands for)."""
 
     def __post_init__(self) -> None:
         k = len(self.points) if isinstance(self.points, (list, tuple, np.ndarray)) else -1
@@ -148,6 +170,9 @@ class LinearSegment(Segment):
 
     kind: ClassVar[str] = "linear"
     n_points: ClassVar[tuple[int, ...]] = (2,)
+    displays: ClassVar[tuple[Kind, ...]] = (
+        Kind("linear", "linear", "Linear", 2, False, (40, 120, 255), "the line through the end points"),
+    )
 
     def _sample(self, step: float) -> Sample:
         pts, s = linear_positions(self.points[0], self.points[1], step, self.spacing)
@@ -166,6 +191,9 @@ class ArcSegment(Segment):
 
     kind: ClassVar[str] = "arc"
     n_points: ClassVar[tuple[int, ...]] = (3,)
+    displays: ClassVar[tuple[Kind, ...]] = (
+        Kind("circular", "arc", "Circular", 3, False, (255, 150, 20), "the circle through the three points"),
+    )
 
     def _sample(self, step: float) -> Sample:
         pts, s, geo = arc_positions(self.points[0], self.points[1], self.points[2], step, self.spacing, self.tolerance)
@@ -194,6 +222,18 @@ class NagataSegment(Segment):
 
     kind: ClassVar[str] = "nagata"
     n_points: ClassVar[tuple[int, ...]] = (2, 3)
+    displays: ClassVar[tuple[Kind, ...]] = (
+        Kind("nagata3", "nagata", "Nagata (3 points)", 3, False, (170, 60, 220), "the circle through the three points"),
+        Kind(
+            "nagata_normals",
+            "nagata",
+            "Nagata (surface normals)",
+            2,
+            True,
+            (20, 180, 160),
+            "the cell's surface (the closest point)",
+        ),
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -239,6 +279,8 @@ class NagataSegment(Segment):
         return np.linalg.norm(points - circle.centre, axis=1) - circle.radius
 
 
+#: Every segment class by its document ``kind``: a new kind is its class here (with its positions
+#: module); the schema, the studio's modes, colours and legend are read from it.
 SEGMENT_KINDS: dict[str, type[Segment]] = {cls.kind: cls for cls in (LinearSegment, ArcSegment, NagataSegment)}
 
-__all__ = ["SEGMENT_KINDS", "TOOL_DOWN", "ArcSegment", "LinearSegment", "NagataSegment", "Sample", "Segment"]
+__all__ = ["SEGMENT_KINDS", "TOOL_DOWN", "ArcSegment", "Kind", "LinearSegment", "NagataSegment", "Sample", "Segment"]

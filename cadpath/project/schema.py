@@ -10,13 +10,14 @@ forbids unknown fields, so a typo is an error with the field's path rather than 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Final, Literal
+from typing import TYPE_CHECKING, Annotated, Final, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from cadpath.limits import LEAD, SPIN, STEP, TILT, TOLERANCE
 from cadpath.options import Model, Orientation, Projection, Spacing, ToolX, Units
+from cadpath.path.kinds import DOCUMENT_KINDS
 
 FORMAT: Final = "cadpath-project"
 VERSION: Final = 3
@@ -117,10 +118,16 @@ class RobotDoc(_Model):
         return base
 
 
+if TYPE_CHECKING:
+    SegmentKind = str
+else:  # the document kinds, from the segment classes (cadpath.path.kinds)
+    SegmentKind = Literal[DOCUMENT_KINDS]
+
+
 class SegmentDoc(_Model):
     """One path segment; see :mod:`cadpath.path.segments`."""
 
-    kind: Literal["linear", "arc", "nagata", "edge"]
+    kind: SegmentKind
     points: Annotated[list[Vec3], Field(max_length=3)] = Field(
         default_factory=list, description="key points [m]; none for an edge segment"
     )
@@ -155,6 +162,17 @@ class SegmentDoc(_Model):
     )
 
     _finite = field_validator("points", "normals", "orientations")(lambda v: v if v is None else _check_finite(v))
+
+    def reversed(self) -> SegmentDoc:
+        """The same segment run from its end to its start: key points, orientations and normals in
+        reverse order (an edge segment flips ``reverse``)."""
+        if self.kind == "edge":
+            return self.model_copy(update={"reverse": not self.reverse})
+        flip = {"points": self.points[::-1]}
+        for key in ("orientations", "normals"):
+            if getattr(self, key) is not None:
+                flip[key] = getattr(self, key)[::-1]
+        return self.model_copy(update=flip)
 
     @model_validator(mode="after")
     def _consistent(self) -> SegmentDoc:
