@@ -82,12 +82,12 @@ def _cmd_discretize(args: argparse.Namespace) -> int:
 
 
 def _cmd_reach(args: argparse.Namespace) -> int:
-    from cadpath.reach import CollisionChecker, check_reachability
+    from cadpath.reach import check_reachability
 
     project = _open(args.project)
     robot = project.robot()
     _progress(f"loading the cell ({len(project.doc.cell)} parts) and the {robot.name.upper()} collision model")
-    checker = CollisionChecker(robot, project.cell().world_meshes()) if not args.no_collisions else None
+    checker = project.checker()[1] if not args.no_collisions else None
     names = [args.path] if args.path else _paths_with_segments(project)
     for name in names:
         _refuse_large(project, name, f"targets of path {name!r} to check", MAX_CHECK_TARGETS)
@@ -107,7 +107,7 @@ def _cmd_time(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cadpath.export.calibration import parse_joints
-    from cadpath.reach import CollisionChecker, check_reachability
+    from cadpath.reach import check_reachability
     from cadpath.timing import JointMoves, cycle_time, trapezoid_estimate
 
     joint_moves = JointMoves(args.format, args.joint_speed)
@@ -120,7 +120,7 @@ def _cmd_time(args: argparse.Namespace) -> int:
     _refuse_large(project, name, "targets to time", MAX_TIMING_TARGETS)
     targets = project.targets(name)
     speed, accel = args.speed_mm_s / 1e3, args.accel_mm_s2 / 1e3
-    checker = CollisionChecker(robot, project.cell().world_meshes()) if project.doc.cell else None
+    checker = project.checker()[1] if project.doc.cell else None
     report = check_reachability(robot, targets, cell=checker)
     home = None if args.home_deg is None else np.radians(parse_joints(args.home_deg))
     cycle = cycle_time(
@@ -204,7 +204,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
     from cadpath.optimize import optimize_tool_rotation, rotation_keys
     from cadpath.project import Project, save_project
-    from cadpath.reach import CollisionChecker, check_reachability
+    from cadpath.reach import check_reachability
 
     project = _open(args.project)
     name = args.path or next(iter(_paths_with_segments(project, quiet=True)), None)
@@ -222,7 +222,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     angles = int(2 * range_deg // step_deg) + 1
     _refuse_large(project, name, "states of the rotation search (targets x angles x 8)", MAX_SEARCH_STATES, 8 * angles)
     robot = project.robot()
-    checker = CollisionChecker(robot, project.cell().world_meshes())
+    checker = project.checker()[1]
     doc = project.doc.model_copy(deep=True)
     path_doc = next(p for p in doc.paths if p.name == name)
     path_doc.tool_rotation = None  # optimise from the authored orientation
@@ -244,7 +244,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         )
         doc.robot.base = placed.base.tolist()
         robot = project.derive(doc).robot()
-        checker = CollisionChecker(robot, project.cell().world_meshes())
+        checker = project.checker()[1]
     _progress(f"searching {2 * range_deg / step_deg + 1:.0f} rotations x 8 branches at {len(targets)} targets")
     result = optimize_tool_rotation(robot, targets, range_deg=range_deg, step_deg=step_deg, cell=checker)
     print(

@@ -99,11 +99,9 @@ class Results(DocumentState):
         return result
 
     def _prepare_more(self, candidate: Project) -> Any:
-        from cadpath.reach import CollisionChecker
-
-        robot = candidate.robot()
+        robot, checker = candidate.checker()
         key = candidate.doc.robot.model_dump_json() + self._cell_key(candidate)
-        return (key, robot, CollisionChecker(robot, candidate.cell().world_meshes()))
+        return (key, robot, checker)
 
     def _adopt_more(self, extra: Any) -> None:
         if extra is not None:
@@ -111,12 +109,9 @@ class Results(DocumentState):
 
     def robot(self) -> tuple[Any, Any]:
         """The placed robot and its collision checker for the cell (cached on robot and cell)."""
-        from cadpath.reach import CollisionChecker
-
         key = self.project.doc.robot.model_dump_json() + self._cell_key(self.project)
         if self._robot is None or self._robot[0] != key:
-            robot = self.project.robot()
-            self._robot = (key, robot, CollisionChecker(robot, self.project.cell().world_meshes()))
+            self._robot = (key, *self.project.checker())
         return self._robot[1], self._robot[2]
 
     def reach(self, name: str, *, compute: bool = True) -> Any:

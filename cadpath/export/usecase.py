@@ -144,7 +144,7 @@ def _checked_home(project: Any, options: ExportOptions, report: Any, checker: An
     """Check the home joints (limits always; collisions there and along the joint moves to the
     approach and back, unless forced: then the program's header says so). Returns header notes."""
     from cadpath.errors import GeometryError
-    from cadpath.reach import CollisionChecker, check_joint_position, swept_collision
+    from cadpath.reach import check_joint_position, swept_collision
 
     robot = project.robot()
     home = np.radians(np.asarray(options.home_deg, dtype=np.float64))
@@ -153,7 +153,7 @@ def _checked_home(project: Any, options: ExportOptions, report: Any, checker: An
     except GeometryError as err:
         raise ExportError(str(err)) from None
     if checker is None:
-        checker = CollisionChecker(robot, project.cell().world_meshes())
+        checker = project.checker()[1]
     notes = []
     problems = []
     if bool(checker.colliding(home[None])[0]):
@@ -220,10 +220,10 @@ def export_path(
     executed = np.concatenate([approach_poses, executed_path, retract_poses])
     checker = None
     if check is None:
-        from cadpath.reach import CollisionChecker, check_reachability
+        from cadpath.reach import check_reachability
 
         robot = project.robot()
-        checker = CollisionChecker(robot, project.cell().world_meshes())
+        checker = project.checker()[1]
 
         def check(poses: FloatArray, with_cell: bool) -> Any:
             return check_reachability(robot, poses, cell=checker if with_cell else None)

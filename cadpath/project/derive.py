@@ -62,6 +62,8 @@ class Project:
     """B-rep parts of the cell's STEP files, by part name."""
     _paths: dict[str, tuple[Path, list[int]]] = field(default_factory=dict, repr=False)
     """Library paths (and each segment's document segment) keyed on the path document's JSON."""
+    _checked: tuple[str, Any, Any] | None = field(default=None, repr=False)
+    """(robot document JSON, the placed robot, its collision checker for this cell)."""
 
     def derive(self, doc: ProjectDoc) -> Project:
         """A project for an edited document in the same folder, reusing the loaded cell and the
@@ -75,6 +77,7 @@ class Project:
             dict(self._targets) if same_cell else {},
             dict(self._breps) if same_cell else {},
             dict(self._paths) if same_cell else {},
+            self._checked if same_cell else None,
         )
 
     @classmethod
@@ -153,6 +156,17 @@ class Project:
 
         r = self.doc.robot
         return load_robot(r.model, base=np.asarray(r.base), tcp=np.asarray(r.tcp))
+
+    def checker(self) -> tuple[Any, Any]:
+        """The placed robot and its :class:`~cadpath.reach.CollisionChecker` for the cell, built
+        once per robot and cell (kept by :meth:`derive` while the cell is the same)."""
+        from cadpath.reach import CollisionChecker
+
+        key = self.doc.robot.model_dump_json()
+        if self._checked is None or self._checked[0] != key:
+            robot = self.robot()
+            self._checked = (key, robot, CollisionChecker(robot, self.cell().world_meshes()))
+        return self._checked[1], self._checked[2]
 
     def frame_pose(self, name: str | None) -> FloatArray:
         """``T_world_frame`` of a named work frame (eq. 1); the world frame for None."""
