@@ -12,6 +12,7 @@ from cadpath.path.orientation import quaternions_from_matrices, rotations_from_a
 from .overlays import Overlays
 from .state import StudioState, colors_for
 from .state.colors import REASON_COLORS
+from .viewstate import ViewState
 
 #: Most orientation triads drawn per path; more targets are subsampled evenly.
 MAX_TRIADS = 250
@@ -29,7 +30,8 @@ class SceneView:
 
     def __init__(self, server: viser.ViserServer, state: StudioState, on_click: Any) -> None:
         self.server, self.state, self.on_click = server, state, on_click
-        self.color_mode = "segment kind"
+        self.settings = ViewState()
+        """The view settings the tabs share (colouring, chosen item, names, robot)."""
         self.cell_key: str | None = None
         self.robot_key: str | None = None
         self.urdf: Any = None
@@ -55,12 +57,8 @@ class SceneView:
         """What each path's drawing shows (content, colouring, report, approach): redrawn when it changes."""
         self.highlight_key: Any = None
         self.highlight_nodes: list[Any] = []
-        self.show_names = False
-        """Labels with the names of the parts and paths (View: Names); the frames are always named."""
         self.names_key: Any = None
         self.name_nodes: list[Any] = []
-        self.show_robot = True
-        """The robot, its tool and TCP triad are drawn (View: Robot)."""
         self.overlays = Overlays()
         """Nodes that show an analysis result, removed when the document no longer matches it."""
         self.tool_nodes: list[Any] = []
@@ -165,7 +163,7 @@ class SceneView:
                 self.path_keys.pop(name, None)
         for p in self.state.doc.paths:
             report = self.state.reach(p.name, compute=False) if p.segments else None
-            key = (self.state.content_key(p), self.color_mode, id(report), self.state.approach)
+            key = (self.state.content_key(p), self.settings.color_mode, id(report), self.state.approach)
             if self.path_keys.get(p.name) == key and p.name in self.path_nodes:
                 continue
             for node in self.path_nodes.pop(p.name, []):
@@ -183,9 +181,9 @@ class SceneView:
         t = d.targets
         report = self.state.reach(name, compute=False)
         reasons = report.reason if report is not None else None
-        measure = d.chord if self.color_mode == "chord error" else d.deviation
+        measure = d.chord if self.settings.color_mode == "chord error" else d.deviation
         full = max(1e-4, float(np.max(np.abs(measure))))
-        colors = colors_for(self.color_mode, d.kinds, t.segment, measure, reasons, full)
+        colors = colors_for(self.settings.color_mode, d.kinds, t.segment, measure, reasons, full)
         pos = t.positions.astype(np.float32)
         base = f"/paths/{name}"
         if len(pos) > 1:
@@ -289,7 +287,7 @@ class SceneView:
                 frame.remove()
             self.ghosts, self.ghost_frames = {}, {}
             self.robot_frame = self.server.scene.add_frame(
-                "/robot", wxyz=wxyz, position=pos, show_axes=False, visible=self.show_robot
+                "/robot", wxyz=wxyz, position=pos, show_axes=False, visible=self.settings.show_robot
             )
             self.urdf = _load_urdf(self.server, r.model)
             self.robot_key = key
@@ -310,7 +308,7 @@ class SceneView:
             if reason not in self.ghosts:
                 rgb = REASON_COLORS.get(reason, (200, 0, 0))
                 self.ghost_frames[reason] = self.server.scene.add_frame(
-                    f"/ghost_{reason}", wxyz=wxyz, position=pos, show_axes=False, visible=self.show_robot
+                    f"/ghost_{reason}", wxyz=wxyz, position=pos, show_axes=False, visible=self.settings.show_robot
                 )
                 self.ghosts[reason] = _load_urdf(
                     self.server, r.model, f"/ghost_{reason}", (rgb[0] / 255, rgb[1] / 255, rgb[2] / 255, 0.45)
@@ -341,11 +339,11 @@ class SceneView:
                 color=(200, 60, 60),
                 wxyz=wxyz,
                 position=flange[:3, 3] + offset / 2,
-                visible=self.show_robot,
+                visible=self.settings.show_robot,
             )
         twxyz, tpos = _wxyz_pos(tcp)
         tcp_node = self.server.scene.add_frame(
-            "/tcp", wxyz=twxyz, position=tpos, axes_length=0.025, axes_radius=0.0015, visible=self.show_robot
+            "/tcp", wxyz=twxyz, position=tpos, axes_length=0.025, axes_radius=0.0015, visible=self.settings.show_robot
         )
         self.tool_nodes = [tcp_node] + ([tool] if length > 1e-3 else [])
 
@@ -430,7 +428,7 @@ class SceneView:
         """The parts' names over their tops and each path's name at its first target, when
         :attr:`show_names` (redrawn only when what they show changes)."""
         labels: list[tuple[str, str, np.ndarray]] = []
-        if self.show_names:
+        if self.settings.show_names:
             meshes = self.state.project.cell().world_meshes()
             for part in self.state.doc.cell:
                 if part.name in self.state.hidden or part.name not in meshes:
@@ -452,9 +450,17 @@ class SceneView:
             for kind, name, p in labels
         ]
 
+    @property
+    def color_mode(self) -> str:
+        return self.settings.color_mode
+
+    @color_mode.setter
+    def color_mode(self, mode: str) -> None:
+        self.settings.color_mode = mode
+
     def set_robot_visible(self, visible: bool) -> None:
         """Show or hide the robot with its tool, TCP triad and failure ghosts."""
-        self.show_robot = visible
+        self.settings.show_robot = visible
         for node in [self.robot_frame, *self.ghost_frames.values(), *self.tool_nodes]:
             if node is not None and node.visible != visible:
                 node.visible = visible

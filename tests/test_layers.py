@@ -101,3 +101,31 @@ def test_the_library_never_imports_the_studio_or_viser():
             assert not target.startswith("cadpath.studio"), f"{path}:{line} imports the studio"
         text = path.read_text()
         assert "import viser" not in text and "from viser" not in text, f"{path} imports viser"
+
+
+def test_the_studio_has_no_import_cycle_and_panels_never_import_each_other_or_the_studio():
+    app = ROOT / "app"
+    modules = {}
+    for f in app.rglob("*.py"):
+        parts = list(f.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        modules[".".join(parts)] = f
+    graph = nx.DiGraph()
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+                continue
+            base = package.split(".")
+            base = base[: len(base) - (node.level - 1)]
+            target = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            for t in [target, *(f"{target}.{a.name}" for a in node.names)]:
+                if t in modules and t != name and not name.startswith(t + "."):
+                    graph.add_edge(name, t)
+    cycles = list(nx.simple_cycles(graph))
+    assert not cycles, "import cycles in the studio: " + "; ".join(" -> ".join([*c, c[0]]) for c in cycles[:10])
+    for name in modules:
+        if name.startswith("app.panels.") and name != "app.panels.binding":
+            others = {t for t in graph.successors(name) if t.startswith("app.panels.") or t == "app.studio"}
+            assert others <= {"app.panels.binding"}, f"{name} imports {sorted(others)}"

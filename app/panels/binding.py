@@ -17,10 +17,32 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable as _Callable
+from typing import Any, Protocol
 
-if TYPE_CHECKING:
-    from ..studio import Studio
+from ..scene import SceneView
+
+
+class Studio(Protocol):
+    """What a panel may use of the studio that hosts it (the studio implements it; panels never
+    import the studio, and reach each other only through the state and the view settings)."""
+
+    state: Any
+    server: Any
+    view: SceneView
+    tab_handles: dict[str, Any]
+    status_text: str
+
+    def guard(self, fn: _Callable[..., Any]) -> _Callable[..., Any]: ...
+    def unlocked(self, fn: _Callable[..., Any]) -> _Callable[..., Any]: ...
+    def set_status(self, text: str) -> None: ...
+    def warn(self, text: str, client: Any = None) -> None: ...
+    def notify(self, client: Any, title: str, body: str, color: Any) -> None: ...
+    def report(self, err: BaseException, client: Any = None) -> None: ...
+    def refresh(self) -> None: ...
+    def selected(self) -> str: ...
+    def toggle_playback(self, advance: _Callable[[], bool], fps: float, name: str) -> None: ...
+
 
 #: A typed value is committed when its field has been still this long [s].
 SETTLE = 0.6

@@ -61,8 +61,7 @@ class RobotPanel(Panel):
             report = state.reach(name)
             if report is None:
                 raise StudioError(f"path {name!r} has no targets to check")
-            self.studio.targets.color_mode.value = "reachability"
-            self.studio.view.color_mode = "reachability"
+            self.studio.view.color_mode = "reachability"  # the Targets tab's dropdown follows
             self.studio.refresh()
             self.studio.set_status(f"reachability of {name!r}: {report.fraction * 100:.1f} % of {len(report)} targets")
 
@@ -176,7 +175,12 @@ class RobotPanel(Panel):
             self.fix_tip.label = f"Put the targets on the surface ({len(inside)} up to {max(inside):.1f} mm inside)"
         self.q_path = report.q
         self.scrub.max = max(1, len(report) - 1)
-        self.show_target(int(np.clip(self.scrub.value, 0, len(report) - 1)))
+        wanted = self.studio.view.settings.target  # a target chosen elsewhere (the failing targets list)
+        if wanted is not None:
+            self.studio.view.settings.target = None
+            self.show_target(int(np.clip(wanted, 0, len(report) - 1)), move_slider=True)
+        else:
+            self.show_target(int(np.clip(self.scrub.value, 0, len(report) - 1)))
         self.reach_md.content = report.summary(max_rows=15).replace("\n", "  \n")
 
 

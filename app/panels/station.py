@@ -27,7 +27,6 @@ class StationPanel(Panel):
     def __init__(self, studio: Any) -> None:
         super().__init__(studio)
         gui, g, state = studio.server.gui, studio.guard, self.state
-        self.item: tuple[str, str] | None = None
         self._setting = False
         self.tree = gui.add_markdown("")
         self.choice = gui.add_dropdown("Item", ("(none)",))
@@ -114,6 +113,15 @@ class StationPanel(Panel):
         }
 
     # -- the chosen item -------------------------------------------------------------------------
+
+    @property
+    def item(self) -> tuple[str, str] | None:
+        """The chosen item (kind, name), kept in the shared view settings."""
+        return self.studio.view.settings.item
+
+    @item.setter
+    def item(self, value: tuple[str, str] | None) -> None:
+        self.studio.view.settings.item = value
 
     def _items(self) -> list[tuple[str, str]]:
         doc = self.state.doc
@@ -277,7 +285,7 @@ class StationPanel(Panel):
         tcp = np.asarray(r.tcp, dtype=np.float64)
         yaw = _euler_zyx(base)[0]
         where = ", ".join(f"{v * 1e3:.0f}" for v in base[:3, 3])
-        hidden_robot = "" if self.studio.view.show_robot else " (hidden)"
+        hidden_robot = "" if self.studio.view.settings.show_robot else " (hidden)"
         lines = [
             "**Station**",
             "",

@@ -83,6 +83,8 @@ class TargetsPanel(Panel):
         @self.color_mode.on_update
         @g
         def _(event: Any) -> None:
+            if self.color_mode.value == self.studio.view.color_mode:
+                return  # the dropdown following the view settings, not a choice
             self.studio.view.color_mode = self.color_mode.value
             if self.color_mode.value == "reachability" and self.state.selected_path:
                 self.state.reach(self.state.selected_path)
@@ -97,7 +99,8 @@ class TargetsPanel(Panel):
         def _(event: Any) -> None:
             choice = str(self.failing.value)
             if not self._setting and choice.startswith("target "):
-                self.studio.robot.show_target(int(choice.split()[1].rstrip(":")), move_slider=True)
+                self.studio.view.settings.target = int(choice.split()[1].rstrip(":"))
+                self.studio.refresh()  # the Robot tab shows the robot there
 
         self.plot = gui.add_uplot(
             data=(np.zeros(2), np.zeros(2), np.zeros(2)),
@@ -144,6 +147,8 @@ class TargetsPanel(Panel):
             }
             self._plotted = d
         mode = self.studio.view.color_mode
+        if self.color_mode.value != mode:  # set elsewhere (Check reachability): the dropdown follows
+            self.color_mode.value = mode
         if mode == "chord error":
             self.legend.content = scale_legend("chord error", float(np.max(d.chord)) * 1e3)
         elif mode == "target distance":

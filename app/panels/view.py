@@ -98,13 +98,13 @@ class ViewPanel(Panel):
         @self.show_names.on_update
         @g
         def _(event: Any) -> None:
-            self.studio.view.show_names = bool(self.show_names.value)
+            self.studio.view.settings.show_names = bool(self.show_names.value)
             self.studio.view.draw_names()
 
     def bounds(self, cell: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """The box to fit: the selected path (or part in the Station tab), else the cell."""
         state = self.state
-        chosen = [self.studio.station.item] + ([("path", state.selected_path)] if state.selected_path else [])
+        chosen = [self.studio.view.settings.item] + ([("path", state.selected_path)] if state.selected_path else [])
         for item in chosen if not cell else []:
             box = self.studio.view.item_bounds(item)
             if box is not None:
