@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from cadpath.errors import CadpathError
 from cadpath.path.kinds import BY_MODE, KINDS
+from cadpath.path.segments import SEGMENT_KINDS
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 from cadpath.project.schema import FrameDoc, PathDoc, SegmentDoc
 
@@ -194,7 +195,8 @@ class Picking(DocumentState):
                     f"point {len(earlier) + 1} is {gap * 1e3:.3f} mm from {name}; picks must be at least "
                     f"{MIN_GAP * 1e3:g} mm apart (click elsewhere)"
                 )
-        if n != 3 or not (self.mode == "frame" or BY_MODE[self.mode].key_points == 3):
+        on_circle = self.mode != "frame" and SEGMENT_KINDS[BY_MODE[self.mode].kind].circle_points == n
+        if not (self.mode == "frame" and n == 3) and not on_circle:
             return
         angle = off_line_deg(points[0], points[1], pick.point)
         what = "frame" if self.mode == "frame" else "circle"

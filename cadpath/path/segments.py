@@ -96,6 +96,9 @@ class Segment:
     """Key-point counts it takes."""
     displays: ClassVar[tuple[Kind, ...]] = ()
     """How the studio offers it: one build mode each (label, colour, clicks, what it stands for)."""
+    circle_points: ClassVar[int | None] = None
+    """With this many key points the curve is built on the circle through them (an arc; a
+    three-point Nagata curve's normals): they must not lie on one line. None: no such rule."""
 
     def __post_init__(self) -> None:
         k = len(self.points) if isinstance(self.points, (list, tuple, np.ndarray)) else -1
@@ -191,6 +194,7 @@ class ArcSegment(Segment):
 
     kind: ClassVar[str] = "arc"
     n_points: ClassVar[tuple[int, ...]] = (3,)
+    circle_points: ClassVar[int | None] = 3
     displays: ClassVar[tuple[Kind, ...]] = (
         Kind("circular", "arc", "Circular", 3, False, (255, 150, 20), "the circle through the three points"),
     )
@@ -222,6 +226,7 @@ class NagataSegment(Segment):
 
     kind: ClassVar[str] = "nagata"
     n_points: ClassVar[tuple[int, ...]] = (2, 3)
+    circle_points: ClassVar[int | None] = 3
     displays: ClassVar[tuple[Kind, ...]] = (
         Kind("nagata3", "nagata", "Nagata (3 points)", 3, False, (170, 60, 220), "the circle through the three points"),
         Kind(
