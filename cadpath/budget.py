@@ -7,7 +7,7 @@ caller with a bigger machine can raise it knowingly.
 
 from __future__ import annotations
 
-from cadpath.errors import CadpathError
+from cadpath.errors import BudgetError
 
 #: Triangles of a cell (each part, and all together), counted before a file is expanded.
 MAX_CELL_FACES = 5_000_000
@@ -29,10 +29,6 @@ MIN_EDGE_TOLERANCE = 1e-6
 MAX_BASE_OFFSET = 20.0
 #: Largest TCP offset from the flange [m].
 MAX_TCP_OFFSET = 2.0
-
-
-class BudgetError(CadpathError, ValueError):
-    """An input that asks for more work than the documented limit."""
 
 
 def refuse_over(what: str, estimate: float, limit: float, hint: str) -> None:

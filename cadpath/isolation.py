@@ -16,7 +16,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from cadpath.errors import CadpathError
+from cadpath.errors import CadpathError, IsolationError
 
 #: The longest a foreign reader may take [s].
 READ_SECONDS = float(os.environ.get("CADPATH_READ_SECONDS", "60"))
@@ -28,10 +28,6 @@ _LOCK = threading.Lock()
 _STARTING = threading.local()
 #: The peak resident memory of the last worker that answered [MB] (None: it crashed or was stopped).
 last_peak_mb: float | None = None
-
-
-class IsolationError(CadpathError, ValueError):
-    """A reader that crashed, ran past its time or memory, or failed in a way of its own."""
 
 
 def _context() -> Any:

@@ -6,6 +6,7 @@ escapes and nothing returns NaN or infinity."""
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from cadpath.errors import CadpathError
 from cadpath.reach import check_reachability
 from cadpath.robot import load_robot
 from cadpath.timing import cycle_time, plan_timing
+
+ROOT = Path(__file__).resolve().parents[1]
 
 ROBOT = load_robot("ur5")
 
@@ -122,3 +125,38 @@ def test_every_limit_is_the_same_in_the_schema_the_state_and_its_message():
         else:
             with pytest.raises(ValueError):
                 limit.check(limit.low)
+
+
+def test_every_error_is_in_one_tree_and_says_the_field_or_target_it_is_about(tmp_path):
+    """cadpath.errors holds every exception; a document error names its field, an export refusal
+    its first failing target, as attributes as well as in the message."""
+    import inspect
+    import json
+    import shutil
+
+    import cadpath.errors as errors
+    from cadpath.export import ExportOptions, export_path
+    from cadpath.project import Project, parse_project
+
+    classes = [c for _, c in inspect.getmembers(errors, inspect.isclass) if issubclass(c, Exception)]
+    assert {c.__module__ for c in classes} == {"cadpath.errors"} and len(classes) == len(errors.__all__)
+    from cadpath.studio.state import StudioError
+
+    from cadpath.timing import TimingError
+
+    assert StudioError is errors.StudioError and TimingError is errors.TimingError
+    demo = json.loads((ROOT / "assets" / "demo" / "project.json").read_text())
+    demo["paths"][0]["segments"][1]["step"] = -1
+    with pytest.raises(errors.ProjectError) as caught:
+        parse_project(demo, "bad.json")
+    assert caught.value.field == "paths[0].segments[1].step" and "paths[0].segments[1].step" in str(caught.value)
+    folder = tmp_path / "demo"
+    shutil.copytree(ROOT / "assets" / "demo", folder)
+    project = Project.open(folder / "project.json")
+    doc = project.doc.model_copy(deep=True)
+    pose = np.asarray(next(c for c in doc.cell if c.name == "workpiece").pose)
+    pose[2, 3] += 0.01  # the work-piece over the seam: its targets collide
+    next(c for c in doc.cell if c.name == "workpiece").pose = pose.tolist()
+    with pytest.raises(errors.ExportError) as refused:
+        export_path(project.derive(doc), ExportOptions("urscript", path="seam"))
+    assert refused.value.index == 0 and "targets 0, 1, 2" in str(refused.value)

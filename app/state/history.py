@@ -20,7 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path as FilePath
 from typing import Any
 
-from cadpath.errors import CadpathError
+from cadpath.errors import CadpathError, StudioError
 from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
 from cadpath.project.schema import PathDoc, reference_problems
 
@@ -49,10 +49,6 @@ class TextOf:
             kept = (path, self.text(path))
             self._kept[id(path)] = kept
         return kept[1]
-
-
-class StudioError(CadpathError, ValueError):
-    """An action the studio refuses; the message says why and what to do."""
 
 
 def _path_copy(path: PathDoc) -> PathDoc:

@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 
 from cadpath.errors import CadpathError
 from cadpath.path.kinds import BY_MODE, KINDS
-from cadpath.path.segments import SEGMENT_KINDS
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
+from cadpath.path.segments import SEGMENT_KINDS
 from cadpath.project.schema import FrameDoc, PathDoc, SegmentDoc
 
 from .history import DocumentState, StudioError

@@ -22,7 +22,7 @@ import trimesh
 
 from cadpath.budget import MAX_CELL_FACES
 from cadpath.checks import FloatArray
-from cadpath.errors import CadpathError
+from cadpath.errors import CadError
 from cadpath.path.polyline import distance_to_polyline
 
 #: Edge kinds, from OpenCascade's curve types.
@@ -39,10 +39,6 @@ MAX_PART_SIZE = 100.0
 MAX_PART_OFFSET = 1000.0
 
 _READ_LOCK = threading.Lock()  # the reader's unit setting is global to OpenCascade
-
-
-class CadError(CadpathError):
-    """A STEP file that cannot be read, or a B-rep query that makes no sense."""
 
 
 def _occ() -> Any:

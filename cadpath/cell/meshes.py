@@ -12,7 +12,7 @@ import trimesh
 
 from cadpath import options
 from cadpath.budget import MAX_CELL_FACES
-from cadpath.errors import CadpathError
+from cadpath.errors import CellError
 
 #: Length units a mesh file may be in, and their size in metres.
 UNITS: dict[str, float] = dict(zip(options.UNITS, (1.0, 1e-3, 1e-2, 0.0254), strict=True))
@@ -22,10 +22,6 @@ UNITS: dict[str, float] = dict(zip(options.UNITS, (1.0, 1e-3, 1e-2, 0.0254), str
 MESH_FORMATS = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
 #: File endings read as exact B-rep parts through OpenCascade (see :mod:`cadpath.cad`).
 STEP_FORMATS = (".step", ".stp")
-
-
-class CellError(CadpathError, ValueError):
-    """A mesh file that cannot be used: missing, broken, empty, of an unknown type, or bad units."""
 
 
 def unit_scale(units: str) -> float:

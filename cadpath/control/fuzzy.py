@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cadpath.errors import CadpathError
+from cadpath.errors import ControlError
 from cadpath.options import RULE_BASES
 
 LABELS = ("NL", "NM", "NS", "ZR", "PS", "PM", "PL")
@@ -36,10 +36,6 @@ _THIRD = 1.0 / 3.0
 _SIXTH = 1.0 / 6.0
 RULE_FILES = dict(zip(RULE_BASES, ("rule_base_paper_table3.csv", "rule_base_macvicar_whelan.csv"), strict=True))
 METHODS = ("max-min", "sum-product")
-
-
-class ControlError(CadpathError, ValueError):
-    """Bad controller or simulation settings."""
 
 
 @cache

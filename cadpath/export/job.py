@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray
-from cadpath.errors import CadpathError
+from cadpath.errors import ExportError
 from cadpath.export.motion import ArcSpan, Move, program_moves
 from cadpath.limits import APPROACH, PAYLOAD
 
@@ -17,10 +17,6 @@ MAX_TCP_SPEED = 1.0
 
 #: Smallest speed every format prints without rounding it to 0 [m/s] (1 micrometre per second).
 MIN_TCP_SPEED = 1e-6
-
-
-class ExportError(CadpathError, ValueError):
-    """An export that cannot be written as asked (unreachable targets, bad options)."""
 
 
 @dataclass(frozen=True, eq=False)

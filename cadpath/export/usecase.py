@@ -260,7 +260,8 @@ def export_path(
         raise ExportError(
             f"path {name!r}{calibrated}: {'; '.join(parts)}; first at {where}: {report.reason[first]}"
             + (f" ({report.detail[first]})" if report.detail[first] else "")
-            + "; fix them, or force the export (the file then lists them)"
+            + "; fix them, or force the export (the file then lists them)",
+            index=bad[0] if bad else None,
         )
     if options.home_deg is not None:
         notes += _checked_home(project, options, report, checker)

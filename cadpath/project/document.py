@@ -11,12 +11,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from cadpath.errors import CadpathError
+from cadpath.errors import ProjectError
 from cadpath.project.schema import FORMAT, VERSION, ProjectDoc, reference_problems
-
-
-class ProjectError(CadpathError, ValueError):
-    """A project file that cannot be read: bad JSON, wrong format or version, invalid fields, bad paths."""
 
 
 def _loc(loc: tuple[Any, ...]) -> str:
@@ -104,7 +100,9 @@ def parse_project(data: Any, source: str = "project") -> ProjectDoc:
     try:
         doc = ProjectDoc.model_validate(migrate(data, source))
     except ValidationError as err:
-        raise ProjectError(format_validation(err, source)) from None
+        first = err.errors()[0]["loc"] if err.errors() else ()
+        field = _loc(tuple(p for p in first if not (isinstance(p, str) and p.startswith("function-after"))))
+        raise ProjectError(format_validation(err, source), field=field) from None
     problems = reference_problems(doc)
     if not problems:
         from cadpath.project.estimate import budget_problems

@@ -13,11 +13,7 @@ from functools import cache
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 
-from cadpath.errors import CadpathError
-
-
-class RobotModelError(CadpathError, ValueError):
-    """An unknown robot name, or robot data that cannot be found or loaded."""
+from cadpath.errors import RobotModelError
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from cadpath.budget import MAX_TIMING_TARGETS, refuse_over
 from cadpath.checks import FloatArray
-from cadpath.errors import CadpathError
+from cadpath.errors import TimingError
 from cadpath.timing.limits import default_limits
 
 #: Longest grid step of the time parameterisation [m] (finer at both ends, see :func:`time_grid`).
@@ -80,10 +80,6 @@ class Slowdown:
         if self.where == "stop":
             return f"{span}: stopping from {speed * 1e3:g} mm/s to rest, held back by {limits}"
         return f"{span}: down to {self.min_speed * 1e3:.1f} mm/s (at target {self.at}), held back by {limits}"
-
-
-class TimingError(CadpathError, ValueError):
-    """Timing that cannot be computed: bad limits, an unreachable path, an infeasible problem."""
 
 
 @dataclass(frozen=True, eq=False)
