@@ -9,6 +9,7 @@ import viser
 
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 
+from .layers import Layer
 from .overlays import Overlays
 from .state import StudioState, colors_for
 from .state.colors import REASON_COLORS
@@ -32,18 +33,13 @@ class SceneView:
         self.server, self.state, self.on_click = server, state, on_click
         self.settings = ViewState()
         """The view settings the tabs share (colouring, chosen item, names, robot)."""
-        self.cell_key: str | None = None
+        self.layers = {name: Layer(name) for name in ("cell", "frames", "keys", "edges", "highlight", "names")}
+        """The scene's drawings, each with the key of what it shows (see :mod:`.layers`); the paths
+        have a layer each (:attr:`path_layers`), the robot its own state, the results :attr:`overlays`."""
+        self.path_layers: dict[str, Layer] = {}
         self.robot_key: str | None = None
         self.urdf: Any = None
         self.robot_frame: Any = None
-        self.cell_nodes: list[Any] = []
-        self.path_nodes: dict[str, list[Any]] = {}
-        self.frame_nodes: list[Any] = []
-        self.frames_key: Any = None
-        self.key_nodes: list[Any] = []
-        self.keys_key: Any = None
-        self.edges_key: str | None = None
-        self.edge_nodes: list[Any] = []
         self.gizmo: Any = None
         self.ghosts: dict[str, Any] = {}
         """A see-through robot per failure reason, in the reason's colour (loaded when first needed)."""
@@ -53,12 +49,6 @@ class SceneView:
         self.on_key_moved: Any = None
         self.on_part_moved: Any = None
         self.part_nodes: dict[str, Any] = {}
-        self.path_keys: dict[str, Any] = {}
-        """What each path's drawing shows (content, colouring, report, approach): redrawn when it changes."""
-        self.highlight_key: Any = None
-        self.highlight_nodes: list[Any] = []
-        self.names_key: Any = None
-        self.name_nodes: list[Any] = []
         self.overlays = Overlays()
         """Nodes that show an analysis result, removed when the document no longer matches it."""
         self.tool_nodes: list[Any] = []
@@ -74,12 +64,11 @@ class SceneView:
     def draw_cell(self) -> None:
         doc = self.state.doc
         key = str([c.model_dump_json() for c in doc.cell])
-        if key == self.cell_key:
+        layer = self.layers["cell"]
+        if layer.current(key):
             self._show_parts()
             return
-        for node in self.cell_nodes:
-            node.remove()
-        self.cell_nodes = []
+        nodes = layer.start(key)
         self.part_nodes = {}
         meshes = self.state.project.cell().world_meshes()
         for i, part_doc in enumerate(doc.cell):
@@ -93,7 +82,7 @@ class SceneView:
                 color=color,
             )
             handle.on_click(self.on_click)
-            self.cell_nodes.append(handle)
+            nodes.append(handle)
             self.part_nodes[part_doc.name] = handle
         for name in self.state.project.step_parts():  # exact B-rep edges, picked in the Edge mode
             brep, pose = self.state.project.brep(name), self.state.project.part_pose(name)
@@ -101,7 +90,7 @@ class SceneView:
             if not pieces:
                 continue
             pts = np.concatenate(pieces) @ pose[:3, :3].T + pose[:3, 3]
-            self.cell_nodes.append(
+            nodes.append(
                 self.server.scene.add_line_segments(
                     f"/cell/{name}_edges",
                     pts.astype(np.float32),
@@ -110,8 +99,7 @@ class SceneView:
                     thickness_units="screen",
                 )
             )
-        self.cell_key = key
-        self.edges_key = None
+        self.layers["edges"].clear()  # the picked edges are drawn again on the new cell
         self._show_parts()
 
     def _show_parts(self) -> None:
@@ -126,16 +114,14 @@ class SceneView:
         """The work frames and the numbered picks in progress (drawn again only when they change)."""
         shown = sorted((owner, [p.point.tolist() for p in ps]) for owner, ps in self.state.picks.items())
         key = (str([f.model_dump_json() for f in self.state.doc.frames]), str(shown))
-        if key == self.frames_key:
+        layer = self.layers["frames"]
+        if layer.current(key):
             return
-        self.frames_key = key
-        for node in self.frame_nodes:
-            node.remove()
-        self.frame_nodes = []
+        nodes = layer.start(key)
         for f in self.state.doc.frames:
             pose = self.state.project.frame_pose(f.name)
             wxyz, pos = _wxyz_pos(pose)
-            self.frame_nodes.append(
+            nodes.append(
                 self.server.scene.add_frame(
                     f"/frames/{f.name}", wxyz=wxyz, position=pos, axes_length=0.06, axes_radius=0.002
                 )
@@ -148,7 +134,7 @@ class SceneView:
             for i, p in enumerate(picks):  # "A1", "A2" in tab A; they go when the action is done or refused
                 node = self.server.scene.add_icosphere(f"/pending/{t}_{i}", radius=0.004, color=rgb, position=p.point)
                 self.server.scene.add_label(f"/pending/{t}_{i}/label", f"{tab}{i + 1}", position=(0.0, 0.0, 0.012))
-                self.frame_nodes.append(node)
+                nodes.append(node)
 
     # -- paths -------------------------------------------------------------------------------
 
@@ -156,26 +142,20 @@ class SceneView:
         """Draw the paths whose drawing changed (content, colouring, check, approach); remove the
         drawings of paths that are gone."""
         names = set(self.state.path_names())
-        for name in list(self.path_nodes):
+        for name in list(self.path_layers):
             if name not in names:
-                for node in self.path_nodes.pop(name):
-                    node.remove()
-                self.path_keys.pop(name, None)
+                self.path_layers.pop(name).clear()
         for p in self.state.doc.paths:
             report = self.state.reach(p.name, compute=False) if p.segments else None
+            # what the drawing shows: content, colouring, check, approach
             key = (self.state.content_key(p), self.settings.color_mode, id(report), self.state.approach)
-            if self.path_keys.get(p.name) == key and p.name in self.path_nodes:
-                continue
-            for node in self.path_nodes.pop(p.name, []):
-                node.remove()
-            self._draw_path(p.name)
-            self.path_keys[p.name] = key
+            layer = self.path_layers.setdefault(p.name, Layer(f"path {p.name}"))
+            if not layer.current(key):
+                self._draw_path(p.name, layer.start(key))
         self._draw_keys()
 
-    def _draw_path(self, name: str) -> None:
+    def _draw_path(self, name: str, nodes: list[Any]) -> None:
         d = self.state.derived(name)
-        nodes: list[Any] = []
-        self.path_nodes[name] = nodes
         if d is None:
             return
         t = d.targets
@@ -228,12 +208,10 @@ class SceneView:
                     keys.append((si, ki))
                     points.append(point)
         key = (name, str(points))
-        if key == self.keys_key:
+        layer = self.layers["keys"]
+        if layer.current(key):
             return
-        self.keys_key = key
-        for node in self.key_nodes:
-            node.remove()
-        self.key_nodes = []
+        nodes = layer.start(key)
         if not points:
             return
         sphere = _sphere()
@@ -254,7 +232,7 @@ class SceneView:
             if i is not None and 0 <= i < len(keys) and name is not None:
                 self._select_key(name, keys[i][0], keys[i][1], event)
 
-        self.key_nodes.append(handle)
+        nodes.append(handle)
 
     def _select_key(self, name: str, segment: int, index: int, event: Any) -> None:
         self.selected_key = (name, segment, index)
@@ -370,22 +348,20 @@ class SceneView:
         """An orange box round the chosen part or path, big axes on the chosen frame."""
         box = self.item_bounds(item)
         key = (item, None if box is None else (tuple(np.round(box[0], 6)), tuple(np.round(box[1], 6))))
-        if key == self.highlight_key:
+        layer = self.layers["highlight"]
+        if layer.current(key):
             return
-        self.highlight_key = key
-        for node in self.highlight_nodes:
-            node.remove()
-        self.highlight_nodes = []
+        nodes = layer.start(key)
         if item is None or box is None:
             return
         if item[0] == "frame":
             wxyz, pos = _wxyz_pos(self.state.project.frame_pose(item[1]))
-            self.highlight_nodes.append(
+            nodes.append(
                 self.server.scene.add_frame("/highlight", wxyz=wxyz, position=pos, axes_length=0.12, axes_radius=0.004)
             )
             return
         pad = 0.003
-        self.highlight_nodes.append(
+        nodes.append(
             self.server.scene.add_line_segments(
                 "/highlight",
                 _box_lines(box[0] - pad, box[1] + pad),
@@ -414,6 +390,13 @@ class SceneView:
             if self.on_part_moved is not None:
                 self.on_part_moved(name, moved)
 
+    def clear(self) -> None:
+        """Remove every drawing (they are drawn again by the next :meth:`redraw`)."""
+        for layer in [*self.layers.values(), *self.path_layers.values()]:
+            layer.clear()
+        self.path_layers = {}
+        self.overlays.clear()
+
     def redraw(self) -> None:
         self.overlays.prune()
         self.draw_cell()
@@ -440,15 +423,13 @@ class SceneView:
                 if d is not None:
                     labels.append(("path", path.name, d.targets.positions[0] + np.array([0.0, 0.0, 0.02])))
         key = [(k, n, tuple(np.round(p, 5))) for k, n, p in labels]
-        if key == self.names_key:
+        layer = self.layers["names"]
+        if layer.current(key):
             return
-        self.names_key = key
-        for node in self.name_nodes:
-            node.remove()
-        self.name_nodes = [
+        layer.start(key).extend(
             self.server.scene.add_label(f"/names/{kind}/{name}", name if kind == "part" else f"path {name}", position=p)
             for kind, name, p in labels
-        ]
+        )
 
     @property
     def color_mode(self) -> str:
@@ -473,12 +454,10 @@ class SceneView:
         if name in names:
             refs = [(s.part, s.edge) for s in self.state.path(name).segments if s.kind == "edge"]
         key = str(refs)
-        if key == self.edges_key:
+        layer = self.layers["edges"]
+        if layer.current(key):
             return
-        self.edges_key = key
-        for node in self.edge_nodes:
-            node.remove()
-        self.edge_nodes = []
+        nodes = layer.start(key)
         pieces = []
         for part, edge in refs:
             if part is None or edge is None:
@@ -488,7 +467,7 @@ class SceneView:
             if len(line) > 1:
                 pieces.append(np.stack([line[:-1], line[1:]], axis=1))
         if pieces:
-            self.edge_nodes.append(
+            nodes.append(
                 self.server.scene.add_line_segments(
                     "/picked_edges",
                     np.concatenate(pieces).astype(np.float32),

@@ -15,6 +15,7 @@ from cadpath.path.kinds import BY_MODE, DOCUMENT_KINDS, KINDS
 from cadpath.path.segments import SEGMENT_KINDS
 from cadpath.project.derive import segment_from_doc
 from cadpath.project.schema import SegmentDoc
+from cadpath.tolerances import absorb_fraction
 
 
 def _linear(r):
@@ -85,8 +86,10 @@ def test_a_registered_kind_keeps_the_contract(mode, seed, step_mm, spacing):
     # the paper's Nagata rule (equal parameter increments, eq. 20, their count from the phase's
     # circle) is the paper's own and can step past k where P2 is far from the middle; every other
     # kind and spacing keeps k
+    # (a last remainder under the absorbed length, 1 um, is merged into the last step)
     if spacing == "uniform" or kind.kind != "nagata":
-        assert np.all(steps <= doc.step * (1 + 1e-9)), f"a step of {steps.max() * 1e3:.4f} mm over k"
+        most = doc.step * (1 + absorb_fraction(doc.step)) + 1e-12
+        assert np.all(steps <= most), f"a step of {steps.max() * 1e3:.6f} mm over k"
     assert np.all(steps > 0)
     assert sample.chord_error.shape == (len(pts) - 1,) and np.all(sample.chord_error >= -1e-15)
     # reversed: the same curve the other way (its targets lie on the original's polyline)

@@ -71,3 +71,33 @@ def test_the_timing_overlay_goes_with_an_edit_and_the_base_map_stays_when_the_ro
         state.undo()  # the robot back: the map was for the paths, not for the base; it stays
         state.undo()  # the step k edit undone: the path the map weighed changed, it goes
     assert "base placement" not in studio.view.overlays.shown and heat._impl.removed
+
+
+def test_a_layer_draws_again_only_when_its_key_changes_and_clear_removes_its_nodes():
+    from cadpath.studio.layers import Layer
+
+    layer = Layer("x")
+    assert not layer.current(None)  # never drawn: even a None key is drawn
+    nodes = layer.start(1)
+    nodes.append(_Node("/x"))
+    assert layer.current(1) and not layer.current(2)
+    first = layer.nodes[0]
+    layer.start(2)
+    assert first.removed and layer.nodes == [] and layer.current(2)
+    layer.nodes.append(_Node("/y"))
+    layer.clear()
+    assert not layer.current(2) and layer.nodes == []
+
+
+def test_the_scene_is_in_layers_that_clear_and_draw_again(studio):
+    view = studio.view
+    drawn = {name: len(layer.nodes) for name, layer in view.layers.items()}
+    assert drawn["cell"] >= 4 and drawn["frames"] >= 1 and set(view.path_layers) == {"seam", "plate_edge"}
+    cell = list(view.layers["cell"].nodes)
+    with studio.state.lock:
+        view.clear()
+    assert all(node._impl.removed for node in cell) and not view.path_layers
+    assert all(not layer.nodes for layer in view.layers.values())
+    with studio.state.lock:
+        view.redraw()
+    assert len(view.layers["cell"].nodes) == drawn["cell"] and set(view.path_layers) == {"seam", "plate_edge"}
