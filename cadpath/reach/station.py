@@ -101,15 +101,21 @@ def check_station(
     ends: list[tuple[str, FloatArray, FloatArray]] = []
     for name, targets in paths:
         poses = np.asarray(targets.poses)
-        back, out = approach_line(poses[0], approach, LINE_STEP)[::-1], approach_line(poses[-1], approach, LINE_STEP)
-        whole = np.concatenate([back, poses, out]) if len(back) else poses
-        a, n = len(back), len(poses)
+        n = len(poses)
         own = (reports or {}).get(name)
         if own is None:
             own = check_reachability(robot, targets, cell=cell, collisions=cell is not None, config=config)
-        rep = own
-        if a:
-            rep = check_reachability(robot, whole, cell=cell, collisions=cell is not None, config=config)
+        # the approach and retract lines, each checked from the path's end it leaves (its joints
+        # continue from there): a few poses, not the whole path again
+        lines = []
+        for pose, q0 in ((poses[0], own.q[0]), (poses[-1], own.q[-1])):
+            line = approach_line(pose, approach, LINE_STEP)
+            if not len(line):
+                lines.append((True, q0))
+                continue
+            rep = check_reachability(robot, line, q_start=q0, cell=cell, collisions=cell is not None, config=config)
+            lines.append((bool(rep.ok.all()), rep.q[-1]))
+        (approach_ok, q_in), (retract_ok, q_out) = lines
         reasons = [str(r) for r in own.reason if r != "ok"]
         worst = max(set(reasons), key=reasons.count) if reasons else ""
         first = own.first_failure
@@ -121,12 +127,12 @@ def check_station(
                 worst,
                 reasons.count(worst) if worst else 0,
                 f"target {first}: {own.reason[first]}" if first is not None else "",
-                bool(rep.ok[:a].all()),
-                bool(rep.ok[a + n :].all()),
+                approach_ok,
+                retract_ok,
                 own,
             )
         )
-        ends.append((name, rep.q[0], rep.q[-1]))
+        ends.append((name, q_in, q_out))
     links: list[LinkVerdict] = []
     if cell is not None:
         stops: list[tuple[str, FloatArray, FloatArray]] = list(ends)
