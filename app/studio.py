@@ -276,8 +276,10 @@ def station_markdown(check: Any) -> str:
     if not check.paths:
         return "**Station:** no path with segments yet."
     head = "all reachable, collision-free" if check.ok else "**needs attention**"
-    rows = [f"- {'✓' if p.ok else '✗'} {line}" for p, line in zip(check.paths, check.lines(), strict=False)]
-    rows += [f"- {'✗' if 'collides' in line else '✓'} {line}" for line in check.lines()[len(check.paths) :]]
+    lines = check.lines()  # one per path, then the links' (the colliding ones, or that none collides)
+    links_ok = not any(link.collision for link in check.links)
+    marks = ["✓" if p.ok else "✗" for p in check.paths] + ["✓" if links_ok else "✗"] * (len(lines) - len(check.paths))
+    rows = [f"- {mark} {line}" for mark, line in zip(marks, lines, strict=True)]
     return f"**Station:** {head}  \n" + "\n".join(rows)
 
 

@@ -165,12 +165,7 @@ class StationPanel(Panel):
         """A dialog in the tab that asked: what the deletion does, Delete or Cancel."""
         doc = self.state.doc
         if kind == "part":
-            users = self.state._edge_users(name)
-            if users:  # nothing to confirm: say why not, at once
-                raise StudioError(
-                    f"part {name!r} carries the edges of path{'s' if len(users) > 1 else ''} {', '.join(users)}; "
-                    "delete or rebuild those first"
-                )
+            self.state.check_part_deletable(name)  # nothing to confirm: say why not, at once
             what = "Undo brings it back."
         elif kind == "frame":
             users = [p.name for p in doc.paths if p.frame == name]

@@ -233,8 +233,8 @@ class Station(DocumentState):
         self.hidden = {new if h == old else h for h in self.hidden}
         self.commit(doc, f"rename part {old} to {new}")
 
-    def delete_part(self, name: str) -> None:
-        """Remove a part from the cell (its mesh file stays, so undo brings it back)."""
+    def check_part_deletable(self, name: str) -> None:
+        """Refuse, with the reason, to delete a part whose edges a path follows."""
         self._part(self.doc, name)
         users = self._edge_users(name)
         if users:
@@ -242,6 +242,10 @@ class Station(DocumentState):
                 f"part {name!r} carries the edges of path{'s' if len(users) > 1 else ''} {', '.join(users)}; "
                 "delete or rebuild those first"
             )
+
+    def delete_part(self, name: str) -> None:
+        """Remove a part from the cell (its mesh file stays, so undo brings it back)."""
+        self.check_part_deletable(name)
         doc = self.edit()
         doc.cell = [c for c in doc.cell if c.name != name]
         self.commit(doc, f"delete part {name}")
