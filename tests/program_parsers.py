@@ -336,6 +336,11 @@ def _fanuc_frame(text):
     return homogeneous(wpr_matrix(*v[3:]), np.array(v[:3]) / 1000.0)
 
 
+def _cnt(term: str) -> float:
+    """A TP termination as the fraction the readers carry in ``blend`` (FINE: 0, CNTn: n / 100)."""
+    return 0.0 if term == "FINE" else int(term[3:]) / 100.0
+
+
 def parse_fanuc(text):
     """The moves of an ASCII TP program, composed as UFRAME @ P[] (UFRAME in the World frame),
     with UFRAME 1 and UTOOL 1 read from the header's remarks (they are set on the pendant)."""
@@ -384,13 +389,20 @@ def parse_fanuc(text):
             if k in joints:
                 moves.append(ParsedMove("home", None, q=joints[k]))
             else:
-                moves.append(ParsedMove("joint", uframe @ points[k][0], local=points[k][1], config=configs[k]))
+                moves.append(
+                    ParsedMove(
+                        "joint", uframe @ points[k][0], local=points[k][1], config=configs[k], radius=_cnt(m.group(3))
+                    )
+                )
         elif m := re.fullmatch(r"L P\[(\d+)\] (\d+)mm/sec (FINE|CNT\d+) ;", ins):
             k = int(m.group(1))
             speed = float(m.group(2)) / 1000.0
             moves.append(
-                ParsedMove("linear", uframe @ points[k][0], local=points[k][1], speed=speed, config=configs[k])
-            )
+                ParsedMove(
+                    "linear", uframe @ points[k][0], local=points[k][1], speed=speed, config=configs[k],
+                    radius=_cnt(m.group(3)),
+                )
+            )  # fmt: skip
         elif m := re.fullmatch(r"C P\[(\d+)\] P\[(\d+)\] (\d+)mm/sec (FINE|CNT\d+) ;", ins):
             via, k = int(m.group(1)), int(m.group(2))
             moves.append(
@@ -401,6 +413,7 @@ def parse_fanuc(text):
                     local=points[k][1],
                     speed=float(m.group(3)) / 1000.0,
                     config=configs[k],
+                    radius=_cnt(m.group(4)),
                 )
             )
         else:

@@ -47,8 +47,8 @@ def test_every_exported_program_reads_back_to_its_moves(fmt, arcs):
             np.testing.assert_allclose(ours.via, ref.via, atol=1e-9)
         if ours.kind != "joint":
             assert ours.speed == pytest.approx(ref.speed, abs=1e-9)
-            if fmt != "fanuc":  # Fanuc's CNT is a fraction, not a distance (see cadpath.programs.blends)
-                assert ours.blend == pytest.approx(ref.radius, abs=1e-12)
+            # Fanuc's CNT is a fraction, not a distance (see cadpath.programs.motion): the parser's too
+            assert ours.blend == pytest.approx(ref.radius, abs=1e-12)
         if ref.config:
             assert tuple(ours.config) == tuple(ref.config) or ours.config == (
                 f"{ref.config[0]}, {ref.config[1]}, {ref.config[2]}, {ref.config[3]}",

@@ -30,7 +30,7 @@ class ProgramMove:
     """A circular move's via point, (4, 4) [m]."""
     blend: float = 0.0
     """The blend radius, zone or approximation distance at the move's end [m] (0: reached exactly;
-    Fanuc: the CNT value / 100 as a fraction, see :mod:`cadpath.programs.blends`)."""
+    Fanuc: the CNT value / 100 as a fraction, see :mod:`cadpath.programs.motion`)."""
     speed: float | None = None
     """The TCP speed [m/s] (None: the controller's default or a joint move)."""
     config: tuple = ()
@@ -69,4 +69,32 @@ class Program:
         return [f"line {u.line}, column {u.column}: {u.text} (not carried over)" for u in self.unsupported]
 
 
-__all__ = ["Program", "ProgramMove", "Unsupported"]
+def finite(program: Program) -> Program:
+    """The program, once every number it moves by is finite (a value like ``1E999`` overflows).
+
+    Raises:
+        ProgramError: naming the first move whose pose, via, joints, speed or blend is not finite.
+    """
+    from cadpath.errors import ProgramError
+
+    for arr in (program.tool, program.frame):
+        if not np.all(np.isfinite(arr)):
+            raise ProgramError(f"the {program.language} program's tool or frame is not a finite number")
+    moves = program.moves
+    arrays = [a for m in moves for a in (m.pose, m.via, m.joints) if a is not None]
+    numbers = [m.blend for m in moves] + [m.speed for m in moves if m.speed is not None]
+    poses = [a for a in arrays if a.shape == (4, 4)]
+    total = (np.stack(poses).sum() if poses else 0.0) + sum(float(a.sum()) for a in arrays if a.shape != (4, 4))
+    if np.isfinite(total) and np.isfinite(np.sum(numbers)):  # one sum: inf and nan do not cancel out
+        return program
+    for m in moves:  # which one
+        for name in ("pose", "via", "joints"):
+            value = getattr(m, name)
+            if value is not None and not np.all(np.isfinite(value)):
+                raise ProgramError(f"line {m.line}: the move's {name} is not a finite number", line=m.line)
+        if not np.isfinite(m.blend) or (m.speed is not None and not np.isfinite(m.speed)):
+            raise ProgramError(f"line {m.line}: the move's speed or blend is not a finite number", line=m.line)
+    return program
+
+
+__all__ = ["Program", "ProgramMove", "Unsupported", "finite"]

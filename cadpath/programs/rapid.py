@@ -11,6 +11,7 @@ run; their lines are named as not carried over.
 
 from __future__ import annotations
 
+import re
 from functools import cache
 from typing import Any
 
@@ -19,7 +20,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
 from cadpath.errors import ProgramError
-from cadpath.programs.moves import Program, ProgramMove, Unsupported
+from cadpath.programs.moves import Program, ProgramMove, Unsupported, finite
 
 GRAMMAR = r"""
 start: _MODULE NAME modattr? item* _ENDMODULE
@@ -89,6 +90,7 @@ class _Run:
         self.tool = np.eye(4)
         self.frame = np.eye(4)
         self.depth = 0
+        self.bulk: dict[str, list[tuple[int, re.Match[str]]]] = {}
         self.comments: dict[int, str] = {}
 
     def note(self, node: Tree, text: str) -> None:
@@ -97,25 +99,24 @@ class _Run:
     def lookup(self, node: Any) -> tuple[str, Any]:
         """(type, value) of an argument: a declared name or an inline aggregate."""
         if isinstance(node, Tree) and node.data == "name":
-            key = str(node.children[0]).lower()
-            if key in self.decls:
-                return self.decls[key]
-            if key in ("fine", "z0"):
-                return "zonedata", None if key == "fine" else 0.0
-            if key.startswith("z") and key[1:].isdigit():
-                return "zonedata", float(key[1:]) / 1000.0
-            if key.startswith("v") and key[1:].isdigit():
-                return "speeddata", float(key[1:]) / 1000.0
-            if key == "tool0":
-                return "tooldata", np.eye(4)
-            if key == "wobj0":
-                return "wobjdata", np.eye(4)
-            raise ProgramError(
-                f"RAPID line {node.meta.line}, column {node.meta.column}: {str(node.children[0])!r} is not declared",
-                line=node.meta.line,
-                column=node.meta.column,
-            )
+            return self.lookup_name(str(node.children[0]), node.meta.line, node.meta.column)
         return "", _value(node)
+
+    def lookup_name(self, name: str, line: int, column: int) -> tuple[str, Any]:
+        key = name.lower()
+        if key in self.decls:
+            return self.decls[key]
+        if key in ("fine", "z0"):
+            return "zonedata", None if key == "fine" else 0.0
+        if key.startswith("z") and key[1:].isdigit():
+            return "zonedata", float(key[1:]) / 1000.0
+        if key.startswith("v") and key[1:].isdigit():
+            return "speeddata", float(key[1:]) / 1000.0
+        if key == "tool0":
+            return "tooldata", np.eye(4)
+        if key == "wobj0":
+            return "wobjdata", np.eye(4)
+        raise ProgramError(f"RAPID line {line}, column {column}: {name!r} is not declared", line=line, column=column)
 
     def instr(self, node: Tree) -> None:
         name = str(node.children[0])
@@ -134,38 +135,32 @@ class _Run:
             speed = self.lookup(plain[n_points])[1] if len(plain) > n_points else None
             zone = self.lookup(plain[n_points + 1])[1] if len(plain) > n_points + 1 else None
             tool = self.lookup(plain[n_points + 2])[1] if len(plain) > n_points + 2 else np.eye(4)
-            self.tool = tool
             wobj = (
                 self.lookup(switches["wobj"])[1] if "wobj" in switches and switches["wobj"] is not None else np.eye(4)
             )
-            self.frame = wobj
-            zone_m = 0.0 if zone is None else float(zone)
-            label = self.comments.get(line, "")
-            if key == "moveabsj":
-                self.moves.append(ProgramMove("joint", line, joints=np.radians(points[0]), blend=zone_m, label=label))
-                return
-            (end_pose, conf) = points[-1]
-            pose = wobj @ end_pose
-            if key == "movec":
-                via = wobj @ points[0][0]
-                self.moves.append(
-                    ProgramMove(
-                        "circular", line, pose=pose, via=via, blend=zone_m, speed=speed, config=conf, label=label
-                    )
-                )
-            else:
-                kind = "joint" if key == "movej" else "linear"
-                self.moves.append(
-                    ProgramMove(
-                        kind,
-                        line,
-                        pose=pose,
-                        blend=zone_m,
-                        speed=speed if kind == "linear" else None,
-                        config=conf,
-                        label=label,
-                    )
-                )
+            self.move(key, line, points, speed, zone, tool, wobj)
+            return
+        if key in self.bulk:
+            known: dict[tuple, tuple] = {}  # speed, zone, tool and work object of this run, looked up once
+            identity = np.eye(4)
+            for at, m in self.bulk[key]:
+                groups = m.groups()
+                try:
+                    points = [self._bulk_point(g) for g in groups[2:4] if g]
+                    rest = groups[4:8]
+                    if rest not in known:
+                        w = rest[3]
+                        known[rest] = (
+                            *(self.lookup_name(g, 0, 0)[1] for g in rest[:3]),
+                            identity if w is None else self.lookup_name(w, 0, 0)[1],
+                        )
+                except ProgramError:  # name where: the column from the line, in the grammar's order
+                    for g in range(3, 9):
+                        if m.group(g):
+                            self.lookup_name(m.group(g), at, m.start(g) + 1)
+                    raise
+                speed, zone, tool, wobj = known[rest]
+                self.move(groups[1].lower(), at, points, speed, zone, tool, wobj)
             return
         if key in self.procs:
             if self.depth > 20:
@@ -177,6 +172,31 @@ class _Run:
         if key in _QUIET:
             return
         self.note(node, name)
+
+    def _bulk_point(self, name: str) -> Any:
+        found = self.decls.get(name.lower())
+        return found[1] if found is not None and found[0] == "robtarget" else self.lookup_name(name, 0, 0)[1]
+
+    def move(self, key: str, line: int, points: list, speed: Any, zone: Any, tool: Any, wobj: Any) -> None:
+        """One motion instruction with its arguments looked up (the grammar's and the bulk lines')."""
+        self.tool = tool
+        self.frame = wobj
+        zone_m = 0.0 if zone is None else float(zone)
+        label = self.comments.get(line, "")
+        if key == "moveabsj":
+            self.moves.append(ProgramMove("joint", line, joints=np.radians(points[0]), blend=zone_m, label=label))
+            return
+        (end_pose, conf) = points[-1]
+        pose = wobj @ end_pose
+        if key == "movec":
+            via = wobj @ points[0][0]
+            self.moves.append(
+                ProgramMove("circular", line, pose=pose, via=via, blend=zone_m, speed=speed, config=conf, label=label)
+            )
+        else:
+            kind = "joint" if key == "movej" else "linear"
+            speed = speed if kind == "linear" else None
+            self.moves.append(ProgramMove(kind, line, pose=pose, blend=zone_m, speed=speed, config=conf, label=label))
 
     def body(self, proc: Tree) -> None:
         for stmt in proc.children[1:]:
@@ -230,18 +250,150 @@ def _typed(kind: str, value: Any, line: int) -> Any:
     return value
 
 
-def read_rapid(text: str) -> Program:
+_N = r"-?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
+_KEYWORDS = frozenset(
+    [
+        "MODULE",
+        "ENDMODULE",
+        "PROC",
+        "ENDPROC",
+        "LOCAL",
+        "TASK",
+        "CONST",
+        "PERS",
+        "VAR",
+        "IF",
+        "WHILE",
+        "FOR",
+        "THEN",
+        "DO",
+        "ELSE",
+        "ENDIF",
+        "ENDWHILE",
+        "ENDFOR",
+    ]
+)
+_W = r"[A-Za-z_][A-Za-z0-9_]*"
+_ROBTARGET = re.compile(
+    rf"[ \t]*(?:LOCAL[ \t]+)?(?:TASK[ \t]+)?(?:CONST|PERS|VAR)[ \t]+robtarget[ \t]+({_W})[ \t]*:=[ \t]*\[[ \t]*"
+    r"\[([^\[\]]*)\][ \t]*,[ \t]*\[([^\[\]]*)\][ \t]*,[ \t]*\[([^\[\]]*)\][ \t]*,[ \t]*\[([^\[\]]*)\][ \t]*\][ \t]*;"
+    r"[ \t]*(?:!.*)?$",
+    re.IGNORECASE,
+)
+_NOT_A_NUMBER = re.compile(r"[^0-9eE.,\- \t]")  # float() takes "inf", "+5", "1_0"; the grammar does not
+_MOVE = re.compile(
+    rf"([ \t]*)(MoveL|MoveJ)[ \t]+({_W})[ \t]*,[ \t]*()({_W})[ \t]*,[ \t]*({_W})[ \t]*,[ \t]*({_W})"
+    rf"[ \t]*(?:\\[ \t]*WObj[ \t]*:=[ \t]*({_W}))?[ \t]*;[ \t]*(?:!.*)?$",
+    re.IGNORECASE,
+)
+_MOVEC = re.compile(
+    rf"([ \t]*)(MoveC)[ \t]+({_W})[ \t]*,[ \t]*({_W})[ \t]*,[ \t]*({_W})[ \t]*,[ \t]*({_W})[ \t]*,[ \t]*({_W})"
+    rf"[ \t]*(?:\\[ \t]*WObj[ \t]*:=[ \t]*({_W}))?[ \t]*;[ \t]*(?:!.*)?$",
+    re.IGNORECASE,
+)
+_STRING = re.compile(r'"[^"]*"')
+_MODULE_LINE = re.compile(r"\s*MODULE\b", re.IGNORECASE)
+_PROC_LINE = re.compile(r"^[ \t]*(?:LOCAL\s+)?PROC\b", re.IGNORECASE | re.MULTILINE)
+
+
+def _ends(line: str, closed: bool) -> bool:
+    """Whether the statements end with this line ("!" comments and strings aside), given whether
+    they ended before it."""
+    code = _STRING.sub('""', line).split("!", 1)[0].rstrip() if '"' in line else line.split("!", 1)[0].rstrip()
+    return closed if not code else code.endswith(";")
+
+
+def _bulk(text: str) -> tuple[str, dict[str, tuple[str, Any]], dict[str, list]] | None:
+    """The text with its plainest lines taken out (robtarget declarations between MODULE and the
+    first PROC; MoveL, MoveJ and MoveC on declared names), their values and moves, or None when
+    nothing could be taken out. Each run of move lines becomes one placeholder instruction in the
+    same place, so the grammar still checks where it stands; lines keep their numbers. The
+    interpretation is the grammar's own (:meth:`_Run.move`), so the result is the same.
+    """
+    lines = text.split("\n")
+    if any(ln.count('"') % 2 for ln in lines):  # a string across lines: leave it all to the grammar
+        return None
+    start = next((i for i, ln in enumerate(lines) if _MODULE_LINE.match(ln)), None)
+    if start is None:
+        return None
+    at = _PROC_LINE.search(text)
+    first_proc = len(lines) if at is None else text.count("\n", 0, at.start())
+    names: list[str] = []
+    rows: list[tuple[str, ...]] = []
+    closed = False  # the statement before this line ended with ";" (a bulk line must start a statement)
+    for i in range(start + 1, first_proc):
+        m = _ROBTARGET.match(lines[i]) if closed else None
+        if m is not None:
+            names.append(m.group(1))
+            rows.append(m.groups()[1:5])
+            lines[i] = ""
+        else:
+            closed = _ends(lines[i], closed)
+    decls: dict[str, tuple[str, Any]] = {}
+    if rows:
+        trans, quat, conf, extax = (",".join(col) for col in zip(*rows, strict=True))
+        shapes = all(r[0].count(",") == 2 and r[1].count(",") == 3 and r[2].count(",") == 3 for r in rows) and all(
+            r[3].count(",") == 5 for r in rows
+        )
+        if not shapes or _NOT_A_NUMBER.search(trans + quat + conf + extax):
+            return None
+        from scipy.spatial.transform import Rotation
+
+        try:
+            xyz = np.array(trans.split(","), dtype=np.float64).reshape(-1, 3)
+            wxyz = np.array(quat.split(","), dtype=np.float64).reshape(-1, 4)
+            np.array(extax.split(","), dtype=np.float64)
+            confs = [tuple(c) for c in np.array(conf.split(","), dtype=np.int64).reshape(-1, 4).tolist()]
+        except ValueError:  # "1e", "--5", "1.0" as an integer: the grammar says what it makes of it
+            return None
+        poses = np.tile(np.eye(4), (len(rows), 1, 1))
+        poses[:, :3, :3] = Rotation.from_quat(wxyz[:, [1, 2, 3, 0]]).as_matrix()
+        poses[:, :3, 3] = xyz / 1000.0
+        keys = [n.lower() for n in names]
+        if len(set(keys)) != len(keys) or not _KEYWORDS.isdisjoint(n.upper() for n in names):
+            return None
+        decls = {key: ("robtarget", (poses[k], confs[k])) for k, key in enumerate(keys)}
+    runs: dict[str, list] = {}
+    used: set[str | None] = set()
+    current: list | None = None
+    closed = False
+    for i in range(first_proc, len(lines)):
+        ln = lines[i]
+        m = (_MOVE.match(ln) or _MOVEC.match(ln)) if closed else None
+        if m is None:
+            current = None
+            closed = _ends(ln, closed)
+            continue
+        used.update(m.groups()[2:8])
+        if current is None:
+            key = f"__bulk{len(runs)}__"
+            current = runs[key] = []
+            lines[i] = m.group(1) + key + ";"
+        else:
+            lines[i] = ""
+        current.append((i + 1, m))
+    if not _KEYWORDS.isdisjoint(n.upper() for n in used if n):
+        return None
+    if not decls and not runs:
+        return None
+    return "\n".join(lines), decls, runs
+
+
+def read_rapid(text: str, bulk: bool = True) -> Program:
     """A RAPID module's moves: the first procedure's (``main`` if there is one), calls followed.
+    ``bulk``: take the plainest lines out of the grammar's way first (:func:`_bulk`); the same result.
 
     Raises:
         ProgramError: a syntax error (line and column), an undeclared name, a value of the wrong shape.
     """
+    found = _bulk(text) if bulk else None
+    parsed, bulk_decls, runs = found if found is not None else (text, {}, {})
     try:
-        tree: Any = _parser().parse(text)
+        tree: Any = _parser().parse(parsed)
     except UnexpectedInput as err:
         line, col = getattr(err, "line", None), getattr(err, "column", None)
         raise ProgramError(f"RAPID line {line}, column {col}: syntax error", line=line, column=col) from None
-    decls: dict[str, tuple[str, Any]] = {}
+    decls: dict[str, tuple[str, Any]] = dict(bulk_decls)
     procs: dict[str, Tree] = {}
     for item in tree.children[1:]:
         if not isinstance(item, Tree):
@@ -251,15 +403,20 @@ def read_rapid(text: str) -> Program:
             kind, name = str(names[0]).lower(), str(names[1])
             values = [c for c in item.children if isinstance(c, Tree) and c.data not in ("storage", "dims")]
             value = _value(values[0]) if values else None
+            if name.lower() in bulk_decls:  # declared twice: the grammar's order decides
+                return read_rapid(text, bulk=False)
             decls[name.lower()] = (kind, _typed(kind, value, item.meta.line) if value is not None else None)
         elif item.data == "proc":
             procs[str(item.children[0]).lower()] = item
     run = _Run(decls, procs)
-    run.comments = {i + 1: ln.split("!", 1)[1].strip() for i, ln in enumerate(text.splitlines()) if "!" in ln}
+    run.bulk = runs
+    run.comments = {i + 1: ln.split("!", 1)[1].strip() for i, ln in enumerate(text.split("\n")) if "!" in ln}
     main = "main" if "main" in procs else next(iter(procs), None)
     if main is not None:
         run.body(procs[main])
-    return Program("rapid", str(tree.children[0]), tuple(run.moves), run.tool, run.frame, tuple(run.unsupported))
+    return finite(
+        Program("rapid", str(tree.children[0]), tuple(run.moves), run.tool, run.frame, tuple(run.unsupported))
+    )
 
 
 __all__ = ["GRAMMAR", "read_rapid"]

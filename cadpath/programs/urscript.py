@@ -17,7 +17,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from cadpath.errors import ProgramError
-from cadpath.programs.moves import Program, ProgramMove, Unsupported
+from cadpath.programs.moves import Program, ProgramMove, Unsupported, finite
 
 GRAMMAR = r"""
 start: _lines? (_item _lines)* _item?
@@ -261,7 +261,7 @@ def read_urscript(text: str) -> Program:
     from cadpath.programs.fast import fast_urscript
 
     found = fast_urscript(text)
-    return found if found is not None else read_urscript_grammar(text)
+    return finite(found) if found is not None else read_urscript_grammar(text)
 
 
 def read_urscript_grammar(text: str) -> Program:
@@ -285,13 +285,15 @@ def read_urscript_grammar(text: str) -> Program:
     main = "main" if "main" in defs else next(reversed(defs), None)
     if main is not None and not run.moves:
         run.body(defs[main].children[-1])
-    return Program(
-        "urscript",
-        main or "",
-        tuple(run.moves),
-        run.tool,
-        run.frame if run.frame is not None else np.eye(4),
-        tuple(run.unsupported),
+    return finite(
+        Program(
+            "urscript",
+            main or "",
+            tuple(run.moves),
+            run.tool,
+            run.frame if run.frame is not None else np.eye(4),
+            tuple(run.unsupported),
+        )
     )
 
 
