@@ -113,6 +113,16 @@ def _cmd_time(args: argparse.Namespace) -> int:
 
     project = _open(args.project)
     robot = project.robot()
+    if args.program:  # a program file, as its controller runs it
+        from cadpath.programs import read_program
+        from cadpath.programs.cycle import MODEL, program_time
+
+        program = read_program(args.program)
+        moves = JointMoves(program.language, args.joint_speed, robot.spec.max_tcp_speed)
+        timed = program_time(project, program, accel=args.accel_mm_s2 / 1e3, joint_moves=moves)
+        print(f"{args.program} ({program.language}, {len(program.moves)} moves) on the {robot.name.upper()}: {MODEL}")
+        print(timed.summary())
+        return 0
     joint_moves = JointMoves(args.format, args.joint_speed, robot.spec.max_tcp_speed)  # as the program writes them
     name = args.path or next(iter(_paths_with_segments(project, quiet=True)), None)
     if name is None:
@@ -419,6 +429,11 @@ def build_parser(return_subparsers: bool = False) -> Any:
     tim = sub.add_parser("time", help="time a path under the robot's joint limits: cycle time and where it slows")
     tim.add_argument("project", help="project JSON file")
     tim.add_argument("--path", help="the path (default: the first)")
+    tim.add_argument(
+        "--program",
+        help="time this program file (URScript, RAPID, KRL, TP) as its controller runs it on the project's arm: "
+        "its blends, exact stops and joint moves",
+    )
     tim.add_argument("--speed-mm-s", type=float, default=50.0, help="process TCP speed [mm/s] (default 50)")
     tim.add_argument("--accel-mm-s2", type=float, default=500.0, help="TCP acceleration [mm/s^2] (default 500)")
     tim.add_argument("--approach-mm", type=float, default=20.0, help="approach and retract distance [mm] (default 20)")

@@ -129,6 +129,9 @@ def test_a_urscript_program_imported_shows_its_executed_motion_and_goes_out_as_r
         run = studio.state.analysis.executed
         assert run is not None and run.result.largest < 0.001
         assert float(np.max(run.per_target)) == pytest.approx(run.result.largest)  # every point counted
+        # and its cycle time as the controller runs it, blends and exact stops included
+        page.get_by_text(re.compile(r"Cycle time as the controller runs it: \d+\.\d{3} s")).wait_for()
+        assert run.time is not None and run.time.stops >= 2 and run.time.total > 7.0, run.time_problem
         wait_frames(page, 3)
         screenshot(page, "55_imported_program_executed_motion.png")
         # the Targets tab colours the path by it

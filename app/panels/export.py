@@ -83,7 +83,16 @@ class ExportPanel(Panel):
         self.executed_md.content = (
             f"**Executed motion** of **{run.path}** as {run.fmt} (blends as the controller runs them): "
             f"largest distance from the CAD **{res.largest * 1e3:.4f} mm** (move {worst}), against the "
-            f"targets' chord error {run.chord * 1e3:.4f} mm. The motion is drawn in orange."
+            f"targets' chord error {run.chord * 1e3:.4f} mm. The motion is drawn in orange.\n\n"
+            + (
+                f"**Cycle time as the controller runs it: {run.time.total:.3f} s** "
+                f"({run.time.stops} exact stops; blended runs timed along this motion under the arm's limits, "
+                "joint moves as the program commands them):\n\n"
+                + "\n".join(f"- {what}: {t:.3f} s" for what, t in run.time.parts)
+                + "".join(f"\n- note: {n}" for n in run.time.notes)
+                if run.time is not None
+                else f"The program could not be timed: {run.time_problem}"
+            )
         )
         line = self.studio.server.scene.add_line_segments(
             "/overlays/executed",

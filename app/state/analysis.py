@@ -59,6 +59,10 @@ class ExecutedRun:
     per_target: Any
     """For each target of the path, the executed motion's largest distance from the CAD among its
     points nearest that target [m], shape (N,)."""
+    time: Any = None
+    """The program's :class:`cadpath.programs.cycle.ProgramTime` as its controller runs it (None
+    when it could not be timed: see ``time_problem``)."""
+    time_problem: str = ""
 
 
 @dataclass(frozen=True)
@@ -370,7 +374,17 @@ class Analysis:
 
             _, nearest = cKDTree(targets).query(world)
             np.maximum.at(per_target, nearest, result.distance)
-        self.executed = ExecutedRun(name, options.fmt, result, world, chord, per_target)
+        from cadpath.errors import TimingError
+        from cadpath.programs.cycle import program_time
+        from cadpath.timing import JointMoves
+
+        robot = project.robot()
+        moves = JointMoves(options.fmt, max_tcp_speed=robot.spec.max_tcp_speed)  # the exporter's joint speed
+        try:
+            timed, problem = program_time(project, program, accel=options.acceleration, joint_moves=moves), ""
+        except TimingError as err:
+            timed, problem = None, str(err)
+        self.executed = ExecutedRun(name, options.fmt, result, world, chord, per_target, timed, problem)
         return self.executed
 
     def export_files(self, options: Any) -> list[tuple[str, str]]:

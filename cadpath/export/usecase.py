@@ -51,10 +51,10 @@ class ExportOptions:
     taught_mm: Any = None
     """The frame's three points as taught on the robot (3, 3) [mm, controller base frame]."""
     force: bool = False
+    """Export even when targets fail the check or the taught triangle does not match."""
     timed_speeds: bool = False
     """Write each move at the speed the robot holds there (:func:`cadpath.timing.plan_timing`
     under the joint limits at ``speed`` and ``acceleration``), never above ``speed``."""
-    """Export even when targets fail the check or the taught triangle does not match."""
 
 
 @dataclass(frozen=True, eq=False)

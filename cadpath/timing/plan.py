@@ -41,6 +41,8 @@ GRID_STEP = 0.0005
 MAX_GRID_STEP = GRID_STEP
 #: Smallest grid step at the path's ends [m].
 END_STEP = 1e-6
+#: Grid points closer than this are one [m].
+MERGE = 1e-9
 #: Most grid points; a longer path gets a coarser grid (the limits still hold, see the module).
 MAX_GRID_POINTS = 400_000
 #: Points inside each grid interval where the rebuilt motion is checked against the limits.
@@ -291,7 +293,9 @@ def plan_timing(
             break
         if len(grid) + int(bad.sum()) <= MAX_GRID_POINTS:
             # bisect the intervals where the motion passes a limit between grid points
-            grid = np.sort(np.concatenate([grid, 0.5 * (grid[:-1][bad] + grid[1:][bad])]))
+            grid = np.unique(
+                np.concatenate([grid, 0.5 * (grid[:-1][bad] + grid[1:][bad])])
+            )  # a midpoint can round onto an end
         else:
             scale_v = scale_v / np.maximum(worst_v, 1.0) * np.where(worst_v > 1.0, 1.0 - 1e-4, 1.0)
             scale_a = scale_a / np.maximum(worst_a, 1.0) * np.where(worst_a > 1.0, 1.0 - 1e-4, 1.0)
@@ -362,12 +366,15 @@ def time_grid(s: FloatArray, step: float) -> FloatArray:
     ends = step * 2.0 ** -np.arange(1, 40)
     ends = ends[ends >= END_STEP]
     ends = ends[ends < 0.5 * length]
-    grid = np.concatenate([grid, s[0] + ends, s[-1] - ends])
-    grid = np.unique(grid)
-    # the targets exactly (a grid point within rounding of one is the target)
-    at = np.minimum(np.searchsorted(grid, s), len(grid) - 1)
-    grid[at] = s
-    return np.unique(grid)
+    grid = np.unique(np.concatenate([grid, s[0] + ends, s[-1] - ends, s]))
+    # the targets exactly, and no two grid points within a nanometre (the pieces and the end
+    # refinement can fall a rounding apart; toppra would read the pair as a huge acceleration)
+    target = np.isin(grid, s)
+    close = np.diff(grid) <= MERGE
+    drop = np.zeros(len(grid), dtype=bool)
+    drop[1:] |= close & ~target[1:]  # the later point of a close pair, unless it is a target
+    drop[:-1] |= close & target[1:] & ~target[:-1]  # else the earlier one, unless both are
+    return grid[~drop]
 
 
 def _solve(
