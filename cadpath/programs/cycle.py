@@ -161,7 +161,10 @@ def program_time(
         raise TimingError("the program has no moves to time")
     robot = project.robot()
     ctrl = controller_base(np.asarray(project.doc.robot.base, dtype=np.float64), project.doc.robot.model)
-    jm = joint_moves or JointMoves(program.language if program.language in JOINT_MOVE_MODELS else "optimal")
+    jm = joint_moves or JointMoves(
+        program.language if program.language in JOINT_MOVE_MODELS else "optimal",
+        max_tcp_speed=robot.spec.max_tcp_speed,
+    )
     vmax, amax = default_limits(robot)
     parts: list[tuple[str, float]] = []
     notes: list[str] = []
