@@ -353,6 +353,32 @@ def _cmd_edges(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from pathlib import Path as FilePath
+
+    from cadpath.batch import read_study, run_study
+
+    study = read_study(args.study)
+    out = FilePath(args.out) if args.out else FilePath(args.study).resolve().parent / "out"
+    tty = sys.stderr.isatty()
+
+    def progress(line: str) -> None:
+        print(("\r" if tty else "") + line, end="" if tty else "\n", file=sys.stderr, flush=True)
+
+    result = run_study(study, out, scheduler=args.scheduler, workers=args.workers, progress=progress)
+    if tty:
+        print(file=sys.stderr)
+    print(
+        f"{study.name}: {len(result.results)} items ({len(result.computed)} computed, "
+        f"{len(result.results) - len(result.computed)} from the cache, {len(result.failed)} failed) in {result.wall:.1f} s"
+    )
+    for r in result.results:
+        if r["status"] != "ok":
+            print(f"  {r['name']}: {r['error']}")
+    print(f"report: {result.out / 'report.html'} (and report.json, report.csv); programs in {result.out / 'items'}")
+    return 1 if result.failed else 0
+
+
 def _cmd_import(args: argparse.Namespace) -> int:
     from pathlib import Path as FilePath
 
@@ -412,6 +438,16 @@ def build_parser(return_subparsers: bool = False) -> Any:
     imp.add_argument("--name", default="imported", help="the new path's name (default 'imported')")
     imp.add_argument("-o", "--output", help="write the project here")
     imp.set_defaults(func=_cmd_import)
+    batch = sub.add_parser(
+        "batch", help="run a study (projects or variants of one) through the steps on a Dask cluster; a report"
+    )
+    batch.add_argument("study", help="the study file (JSON or YAML; see examples/study)")
+    batch.add_argument("--out", help="the output folder (default: 'out' beside the study)")
+    batch.add_argument(
+        "--scheduler", help="the address of a running dask.distributed scheduler (default: a local cluster)"
+    )
+    batch.add_argument("--workers", type=int, help="the local cluster's workers (default: the machine's cores)")
+    batch.set_defaults(func=_cmd_batch)
     robots = sub.add_parser("robots", help="list the arms cadpath checks, by vendor: reach, payload, structure, source")
     robots.set_defaults(func=_cmd_robots)
 

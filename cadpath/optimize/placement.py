@@ -68,6 +68,27 @@ def _range(value: Any, name: str, limit: float, unit: str) -> tuple[float, float
     return lo, hi
 
 
+def placement_score(
+    robot: Any, paths: Sequence[Targets], x: float, y: float, z: float, yaw_deg: float
+) -> tuple[float, float]:
+    """One placement's score: (the reachable share of all the paths' targets, without collisions;
+    the smallest singularity margin, at most 10), higher is better."""
+    from dataclasses import replace as _replace
+
+    placed = _replace(robot, base=_pose(x, y, z, np.radians(yaw_deg)))
+    reps = [check_reachability(placed, t, collisions=False) for t in paths]
+    total = sum(len(t) for t in paths)
+    margin = min((float(np.min(r.singularity_ratio)) for r in reps if len(r)), default=0.0)
+    return sum(int(r.ok.sum()) for r in reps) / max(total, 1), min(margin, 10.0)
+
+
+def placement_scores(
+    robot: Any, paths: Sequence[Targets], z: float, where: Sequence[tuple[float, float, float]]
+) -> list[tuple[float, float]]:
+    """:func:`placement_score` of each ``(x, y, yaw_deg)`` (a chunk of the grid, for one task)."""
+    return [placement_score(robot, paths, x, y, z, yaw) for x, y, yaw in where]
+
+
 def optimize_base(
     robot: Any,
     targets: Targets | Sequence[Targets],
@@ -81,6 +102,7 @@ def optimize_base(
     grid: int = 7,
     yaw_steps: int = 12,
     progress: Callable[[float], None] | None = None,
+    score_many: Callable[[list[tuple[float, float, float]]], list[tuple[float, float]]] | None = None,
 ) -> BaseResult:
     """The base pose in the region that maximises the reachable fraction, then the smallest
     joint-limit and singularity margins: a grid over x, y and yaw, then a pattern search around
@@ -97,6 +119,9 @@ def optimize_base(
         cell: cell meshes or a :class:`~cadpath.reach.CollisionChecker` for the final check.
         progress: called with the share of the search done (0 to 1) after every placement; it
             may raise to stop the search (a cancel).
+        score_many: scores the grid's placements ``[(x, y, yaw_deg)]`` at once, as
+            :func:`placement_scores` does (a cluster's tasks, say: see :mod:`cadpath.batch`);
+            default: one after another here. The result is the same.
     """
     from dataclasses import replace as _replace
 
@@ -122,7 +147,6 @@ def optimize_base(
     paths = [targets] if isinstance(targets, Targets) else list(targets)
     if not paths:
         raise GeometryError("base placement needs at least one path's targets, got none")
-    total = sum(len(t) for t in paths)
     height = float(robot.base[2, 3]) if z is None else float(z)
     count = 0
 
@@ -133,19 +157,28 @@ def optimize_base(
         count += 1
         if progress is not None:
             progress(min(1.0, count / planned))
-        placed = _replace(robot, base=_pose(px, py, height, np.radians(yaw)))
-        reps = [check_reachability(placed, t, collisions=False) for t in paths]
-        margin = min((float(np.min(r.singularity_ratio)) for r in reps if len(r)), default=0.0)
-        return sum(int(r.ok.sum()) for r in reps) / max(total, 1), min(margin, 10.0)
+        return placement_score(robot, paths, px, py, height, yaw)
 
     cands = []
     heat = []
     yaws = np.linspace(wr[0], wr[1], yaw_steps, endpoint=(wr[1] - wr[0]) < 359.999) if wr[1] > wr[0] else [wr[0]]
-    for px in np.linspace(*xr, grid):
-        for py in np.linspace(*yr, grid):
-            here = [(score(px, py, yaw), float(px), float(py), float(yaw)) for yaw in yaws]
-            cands.extend(here)
-            heat.append([float(px), float(py), max(c[0][0] for c in here)])
+    where = [
+        (float(px), float(py), float(yaw))
+        for px in np.linspace(*xr, grid)
+        for py in np.linspace(*yr, grid)
+        for yaw in yaws
+    ]
+    if score_many is not None:
+        scores = list(score_many(where))
+        count += len(where)
+        if progress is not None:
+            progress(min(1.0, count / planned))
+    else:
+        scores = [score(*w) for w in where]
+    for k in range(0, len(where), len(yaws)):
+        here = [(scores[j], *where[j]) for j in range(k, k + len(yaws))]
+        cands.extend(here)
+        heat.append([where[k][0], where[k][1], max(c[0][0] for c in here)])
     cands.sort(key=lambda c: c[0], reverse=True)
     best = cands[0]
     steps = [(xr[1] - xr[0]) / max(grid - 1, 1), (yr[1] - yr[0]) / max(grid - 1, 1), (wr[1] - wr[0]) / len(yaws)]
