@@ -58,12 +58,15 @@ def as_csv(results: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def as_json(study: Any, results: list[dict[str, Any]], wall: float) -> str:
+def as_json(study: Any, results: list[dict[str, Any]], wall: float, computed: int = 0) -> str:
     items = [{k: v for k, v in r.items() if k not in ("programs", "thumbnail")} for r in results]
-    return json.dumps({"study": study.name, "steps": list(study.steps), "wall_s": wall, "items": items}, indent=2)
+    return json.dumps(
+        {"study": study.name, "steps": list(study.steps), "wall_s": wall, "computed": computed, "items": items},
+        indent=2,
+    )
 
 
-def as_html(study: Any, results: list[dict[str, Any]], wall: float) -> str:
+def as_html(study: Any, results: list[dict[str, Any]], wall: float, computed: int = 0) -> str:
     def cell(value: Any, fmt: str = "") -> str:
         if value is None or value == "":
             return '<td data-v="">-</td>'
@@ -95,7 +98,8 @@ def as_html(study: Any, results: list[dict[str, Any]], wall: float) -> str:
         "td,th{border:1px solid #ccc;padding:4px 8px;font-size:13px}th{cursor:pointer;background:#f2f2f2}"
         "tr.failed{background:#fde8e8}</style></head><body>"
         f"<h1>{html.escape(study.name)}</h1>"
-        f"<p>{len(results)} items, {failed} failed; steps: {', '.join(study.steps)}; wall time {wall:.1f} s. "
+        f"<p>{len(results)} items, {failed} failed; steps: {', '.join(study.steps)}; this run computed {computed} "
+        f"(the others came from the cache) in {wall:.1f} s. "
         "Click a column's head to sort by it.</p>"
         "<table><thead><tr>"
         + "".join(f"<th>{h}</th>" for h in heads)

@@ -155,9 +155,9 @@ def run_study(
                     cluster.close()
     ordered = [results[s["name"]] for s in specs]
     wall = time.perf_counter() - started
-    write_atomic(folder / "report.json", as_json(study, ordered, wall))
+    write_atomic(folder / "report.json", as_json(study, ordered, wall, len(computed)))
     write_atomic(folder / "report.csv", as_csv(ordered))
-    write_atomic(folder / "report.html", as_html(study, ordered, wall))
+    write_atomic(folder / "report.html", as_html(study, ordered, wall, len(computed)))
     if progress is not None and not todo:
         progress(f"items {len(specs)}/{len(specs)}: every item from the cache")
     return StudyRun(tuple(ordered), tuple(computed), wall, folder)
