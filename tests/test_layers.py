@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The layers, top first; a module may import from its own layer and the ones below.
 LAYERS = [
     {"cli", "__main__", "__init__"},  # the package's face: its names are the library's public ones
-    {"demo", "summary", "programs", "batch"},
+    {"demo", "summary", "programs", "batch", "job"},
     {"project"},
     {"export"},
     {"timing"},

@@ -120,7 +120,7 @@ def _read_mapping(path: Path) -> dict[str, Any]:
     text = path.read_text(encoding="utf-8")
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
-            import yaml  # type: ignore[import-untyped]
+            import yaml
         except ImportError:
             raise StudyError(
                 f"{path.name}: reading YAML needs PyYAML (pip install pyyaml), or write the study as JSON"
