@@ -353,6 +353,39 @@ def _cmd_edges(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_program(args: argparse.Namespace) -> int:
+    from pathlib import Path as FilePath
+
+    import numpy as np
+
+    from cadpath.export.calibration import parse_joints
+    from cadpath.export.registry import programs_for
+    from cadpath.job import plan_job, write_program
+    from cadpath.project import write_files
+    from cadpath.robot.models import spec
+    from cadpath.timing import JointMoves
+
+    project = _open(args.project)
+    robot = project.robot()
+    arm = spec(project.doc.robot.model)
+    fmt = args.format or programs_for(arm.vendor)[0]
+    home = None if args.home_deg is None else robot.from_controller(np.radians(parse_joints(args.home_deg)))
+    moves = JointMoves(
+        fmt if fmt in ("urscript", "rapid", "krl", "fanuc") else "optimal", 0.5, robot.spec.max_tcp_speed
+    )
+    speed, accel = args.speed_mm_s / 1e3, args.accel_mm_s2 / 1e3
+    plan = plan_job(project, home=home, order=args.order, speed=speed, accel=accel, joint_moves=moves)
+    print(plan.summary())
+    if plan.blocked:
+        return 1
+    files = write_program(plan, fmt, args.name, speed=speed, accel=accel, blend=args.blend_mm / 1e3)
+    first = FilePath(args.output) if args.output else FilePath(files[0][0])
+    paths = [first] + [first.with_suffix(FilePath(name).suffix) for name, _ in files[1:]]
+    write_files(list(zip(paths, [text for _, text in files], strict=True)), force=args.force)
+    print(f"wrote {' and '.join(map(str, paths))}")
+    return 0
+
+
 def _cmd_batch(args: argparse.Namespace) -> int:
     from pathlib import Path as FilePath
 
@@ -438,6 +471,20 @@ def build_parser(return_subparsers: bool = False) -> Any:
     imp.add_argument("--name", default="imported", help="the new path's name (default 'imported')")
     imp.add_argument("-o", "--output", help="write the project here")
     imp.set_defaults(func=_cmd_import)
+    prog = sub.add_parser(
+        "program", help="one program for the whole station: every path in order, linking moves planned and checked"
+    )
+    prog.add_argument("project", help="project JSON file")
+    prog.add_argument("--order", choices=["given", "auto"], default="given", help="auto: the shortest linking time")
+    prog.add_argument("--format", choices=["urscript", "rapid", "krl", "fanuc"], help="default: the arm's language")
+    prog.add_argument("--home-deg", help="home joint position 'j1,...,j6' [deg], visited first and last")
+    prog.add_argument("--speed-mm-s", type=float, default=50.0, help="TCP speed [mm/s] (default 50)")
+    prog.add_argument("--accel-mm-s2", type=float, default=500.0, help="TCP acceleration [mm/s^2] (default 500)")
+    prog.add_argument("--blend-mm", type=float, default=2.0, help="blend / zone radius [mm] (default 2)")
+    prog.add_argument("--name", default="job", help="the program's name (default job)")
+    prog.add_argument("-o", "--output", help="output file (KRL: the .src; the .dat goes beside it)")
+    prog.add_argument("--force", action="store_true", help="replace an existing file")
+    prog.set_defaults(func=_cmd_program)
     batch = sub.add_parser(
         "batch", help="run a study (projects or variants of one) through the steps on a Dask cluster; a report"
     )
@@ -561,7 +608,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 #: Options whose values may start with "-" (negative coordinates), glued as --opt=value.
-_SIGNED_VALUES = ("--taught", "--home-deg", "--base")
+_SIGNED_VALUES = ("--taught", "--home-deg", "--base")  # (cadpath program takes --home-deg too)
 
 
 def _glue_values(argv: list[str]) -> list[str]:

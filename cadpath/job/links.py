@@ -32,11 +32,13 @@ from cadpath.checks import FloatArray
 
 #: The most any point of the arm moves between two checked configurations of a joint move [m].
 SWEEP = 0.002
-#: The planner's own motion check, as a multiple of SWEEP (the result is then checked at SWEEP).
-PLANNER_SWEEP = 5.0
+#: The planner's own motion check, as a multiple of SWEEP (the result is then checked at SWEEP,
+#: and planned again at half the step when that finds a collision the planner stepped over).
+PLANNER_SWEEP = 10.0
 #: Time the planner may take per attempt [s].
 PLAN_TIME = 2.0
 STRATEGIES = ("auto", "joint", "retract", "planned")
+_SEEDED = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,7 +119,9 @@ def _line_joints(
     return np.asarray(report.q), ""
 
 
-def _planned(robot: Any, checker: Any, q0: FloatArray, q1: FloatArray, seconds: float) -> tuple[FloatArray | None, str]:
+def _planned(
+    robot: Any, checker: Any, q0: FloatArray, q1: FloatArray, seconds: float, sweep_factor: float
+) -> tuple[FloatArray | None, str]:
     """An RRT-Connect plan from q0 to q1 in joint space, simplified, or None and why."""
     from ompl import base as ob
     from ompl import geometric as og
@@ -133,13 +137,12 @@ def _planned(robot: Any, checker: Any, q0: FloatArray, q1: FloatArray, seconds: 
     setup = og.SimpleSetup(space)
 
     def valid(state: Any) -> bool:
-        q = np.array([state[j] for j in range(6)])
-        return not bool(checker.colliding(q[None])[0]) if checker is not None else True
+        return checker is None or not checker.touches(np.array([state[j] for j in range(6)]))
 
     setup.setStateValidityChecker(valid)
     info = setup.getSpaceInformation()
     # the planner checks its edges at PLANNER_SWEEP x SWEEP of arm motion (a fraction of the space's extent)
-    joint_step = PLANNER_SWEEP * SWEEP / reach_bound(robot) / np.sqrt(6.0)
+    joint_step = sweep_factor * SWEEP / reach_bound(robot) / np.sqrt(6.0)
     info.setStateValidityCheckingResolution(float(joint_step / space.getMaximumExtent()))
     start, goal = space.allocState(), space.allocState()
     for j in range(6):
@@ -148,7 +151,7 @@ def _planned(robot: Any, checker: Any, q0: FloatArray, q1: FloatArray, seconds: 
     setup.setPlanner(og.RRTConnect(info))
     if not setup.solve(seconds) or not setup.haveExactSolutionPath():
         return None, f"RRT-Connect found no collision-free joint path in {seconds:g} s"
-    setup.simplifySolution(min(1.0, seconds))
+    setup.simplifySolution(min(0.25, seconds))
     path = setup.getSolutionPath()
     pts = np.array([[path.getState(k)[j] for j in range(6)] for k in range(path.getStateCount())])
     pts[0], pts[-1] = q0, q1
@@ -195,11 +198,20 @@ def plan_link(
         else:
             from ompl import util as ou
 
-            ou.RNG.setSeed(seed)
-            found, blocked = _planned(robot, checker, q0, q1, seconds)
-            if found is not None:
-                blocked = first_collision(robot, checker, found)  # checked again, finer than the planner
+            global _SEEDED
+            if not _SEEDED:  # OMPL takes a seed once per process, before it first samples
+                ou.RNG.setSeed(seed)
+                _SEEDED = True
+            factor = PLANNER_SWEEP
+            for _ in range(3):  # checked again at SWEEP; a miss between the planner's checks: plan finer
+                found, blocked = _planned(robot, checker, q0, q1, seconds, factor)
+                if found is None:
+                    break
+                blocked = first_collision(robot, checker, found)
                 pts = found
+                if not blocked:
+                    break
+                factor /= 2.0
         if not blocked:
             return Link(
                 name, pts, True, "; ".join(why), time.perf_counter() - started, (*[w.split(":")[0] for w in why], name)

@@ -62,7 +62,10 @@ class JobPlan:
     """Each link's time [s] (its joint moves)."""
     frame: str | None
     given_link_time: float | None = None
-    """The linking time in the order as given, when the order was chosen (the saving)."""
+    """When the order was chosen: the linking time of the order as given, by straight joint moves [s]."""
+    chosen_link_time: float | None = None
+    """When the order was chosen: the chosen order's linking time by straight joint moves [s]
+    (the planned links may take longer where they go round an obstacle)."""
 
     @property
     def parts_times(self) -> list[tuple[str, float]]:
@@ -94,10 +97,10 @@ class JobPlan:
     def summary(self) -> str:
         lines = [f"program: {len(self.parts)} paths, {len(self.links)} links, cycle time {self.total:.3f} s"]
         lines += [f"  {what:<52} {t:8.3f} s" for what, t in self.parts_times]
-        if self.given_link_time is not None:
+        if self.given_link_time is not None and self.chosen_link_time is not None:
             lines.append(
-                f"order chosen: linking {self.link_time:.3f} s against {self.given_link_time:.3f} s as listed "
-                f"(saves {self.given_link_time - self.link_time:.3f} s)"
+                f"order chosen for the shortest linking: {self.chosen_link_time:.3f} s of straight joint moves against "
+                f"{self.given_link_time:.3f} s in the order listed (saves {self.given_link_time - self.chosen_link_time:.3f} s)"
             )
         for link in self.links:
             lines.append(
@@ -217,7 +220,7 @@ def plan_job(
     checker = project.checker()[1] if project.doc.cell else None
     jm = joint_moves or JointMoves("optimal")
     kw: dict[str, Any] = {"speed": speed, "accel": accel, "approach": approach, "checker": checker}
-    given_link_time = None
+    given_link_time = chosen_link_time = None
     if order == "auto":
         both = {
             (it.path, rev): _part(project, JobItem(it.path, rev, it.link), **kw)
@@ -231,6 +234,7 @@ def plan_job(
             return _link_time(robot, np.stack([a, b]), jm)
 
         chosen = best_order(starts, ends, move, home_q)
+        chosen_link_time = chosen.cost
         from cadpath.job.order import _cost_fn
 
         given_link_time = order_cost(
@@ -268,7 +272,7 @@ def plan_job(
         )
     times = tuple(_link_time(robot, link.waypoints, jm) for link in links)
     frame = parts[0].project.path_doc(parts[0].item.path).frame
-    return JobPlan(tuple(parts), tuple(links), home_q, times, frame, given_link_time)
+    return JobPlan(tuple(parts), tuple(links), home_q, times, frame, given_link_time, chosen_link_time)
 
 
 __all__ = ["JobError", "JobItem", "JobPlan", "Part", "plan_job", "reversed_path"]

@@ -22,7 +22,7 @@ PROGRAM_FORMATS = ("urscript", "rapid", "krl", "fanuc")
 
 
 def _part_files(
-    plan: JobPlan, fmt: str, speed: float, accel: float, blend: float, approach: float
+    plan: JobPlan, fmt: str, speed: float, accel: float, blend: float, approach: float, arcs: str
 ) -> list[list[tuple[str, str]]]:
     from cadpath.export import ExportOptions, export_path
 
@@ -30,7 +30,7 @@ def _part_files(
     for part in plan.parts:
         options = ExportOptions(
             fmt, path=part.item.path, frame=plan.frame or "world", speed=speed, acceleration=accel, blend=blend,
-            approach=approach,
+            approach=approach, arcs=arcs,
         )  # fmt: skip
         out.append(list(export_path(part.project, options).files))
     return out
@@ -244,8 +244,10 @@ def write_program(
     accel: float = 0.5,
     blend: float = 0.002,
     approach: float = 0.02,
+    arcs: str = "circular",
 ) -> list[tuple[str, str]]:
-    """The program's files in ``fmt`` (one of :data:`PROGRAM_FORMATS`; two for KRL).
+    """The program's files in ``fmt`` (one of :data:`PROGRAM_FORMATS`; two for KRL); ``arcs``:
+    "circular" or "linear", as for a path's export.
 
     Raises:
         JobError: a link that is blocked (named), a format that is not a robot program.
@@ -256,7 +258,7 @@ def write_program(
         raise JobError("a linking move is blocked: " + "; ".join(plan.blocked))
     if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,23}", name):
         raise JobError(f"the program's name must be a letter then letters, digits or _ (24 at most), got {name!r}")
-    parts = _part_files(plan, fmt, speed, accel, blend, approach)
+    parts = _part_files(plan, fmt, speed, accel, blend, approach, arcs)
     return {"urscript": _urscript, "rapid": _rapid, "krl": _krl, "fanuc": _fanuc}[fmt](plan, parts, name)
 
 

@@ -352,6 +352,12 @@ class CollisionChecker:
             out |= hit
         return out
 
+    def touches(self, q: FloatArray) -> bool:
+        """Whether one configuration ``q`` (6,) has any colliding pair, every pair tested exactly and
+        stopping at the first (no broad phase, no tool-tip ray test): a planner's fast check of one
+        state, about ten times faster than :meth:`colliding` of one configuration."""
+        return bool(pin.computeCollisions(self.robot.model, self.model_data, self.geometry, self.data, q, True))
+
     def tip_inside(self, q: FloatArray) -> tuple[str, float | None] | None:
         """The part the tool tip of configuration ``q`` (6,) passes into, with how deep the TCP is
         inside it [m] (None: the TCP is outside, the tip crosses a surface), or None."""
