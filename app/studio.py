@@ -28,6 +28,7 @@ from .panels.build import BuildPanel
 from .panels.edit import EditPanel
 from .panels.export import ExportPanel
 from .panels.files import FilesPanel
+from .panels.program import ProgramPanel
 from .panels.robot import RobotPanel
 from .panels.station import StationPanel
 from .panels.targets import TargetsPanel
@@ -83,6 +84,8 @@ class Studio:
             self.optimise = OptimisePanel(self)
         with tab("Timing"):
             self.timing = TimingPanel(self)
+        with tab("Program"):
+            self.program = ProgramPanel(self)
         with tab("Simulate"):
             self.simulate = SimulatePanel(self)
         with tab("Export"):
@@ -97,6 +100,7 @@ class Studio:
             self.robot,
             self.optimise,
             self.timing,
+            self.program,
             self.simulate,
             self.export,
             self.files,

@@ -18,7 +18,13 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "cadpath"))
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Test modules that drive the studio in Chromium.
-BROWSER_MODULES = {"test_studio_browser", "test_studio_editor", "test_studio_first_day", "test_studio_arms"}
+BROWSER_MODULES = {
+    "test_studio_browser",
+    "test_studio_editor",
+    "test_studio_first_day",
+    "test_studio_arms",
+    "test_studio_program",
+}
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

@@ -285,6 +285,7 @@ class TimingPanel(Panel):
         self.play_timing = gui.add_button("Play / pause program")
         self.timeline = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
         self.time_run.on_click(g(self._on_time))
+        self.program_md = gui.add_markdown("")
         self.play_timing.on_click(g(self._on_play_timing))
         self.timeline.on_update(g(lambda e: self._show_time(float(self.timeline.value))))
 
@@ -338,6 +339,16 @@ class TimingPanel(Panel):
         self.studio.set_status(
             f"program time {at:.2f} s of {path.duration:.2f} s: target {k}, {path.tcp_speed[k] * 1e3:.1f} mm/s"
         )
+
+    def refresh(self) -> None:
+        planned = self.state.program.planned
+        if planned is None:
+            self.program_md.content = "The whole station's program: plan it in the Program tab."
+            return
+        plan = planned.plan
+        stale = " (of an earlier document: plan it again)" if self.state.program.stale() else ""
+        lines = [f"**The whole program{stale}: {plan.total:.2f} s**, part by part:", ""]
+        self.program_md.content = "\n".join(lines + [f"- {what}: {t:.3f} s" for what, t in plan.parts_times])
 
     def _on_play_timing(self, event: Any) -> None:
         if self.state.analysis.timing is None:

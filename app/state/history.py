@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 
 from cadpath.errors import CadpathError, StudioError
 from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
-from cadpath.project.schema import PathDoc, reference_problems
+from cadpath.project.schema import PathDoc, ProgramDoc, reference_problems
 
 from .tabs import TabSession, tab_label
 
@@ -206,6 +206,7 @@ class DocumentState:
                 "frames": [f.model_copy(deep=True) for f in doc.frames],
                 "robot": doc.robot.model_copy(deep=True),
                 "paths": [_path_copy(p) if p.name in paths else p for p in doc.paths],
+                "program": doc.program.model_copy(deep=True) if doc.program is not None else None,
             }
         )
 
@@ -214,9 +215,15 @@ class DocumentState:
         cell, frames and robot, and the references between them."""
         shared = {id(p) for p in self.doc.paths}
         changed = [p for p in new_doc.paths if id(p) not in shared]
-        head = new_doc.model_dump(mode="json", exclude={"paths"})
+        head = new_doc.model_dump(mode="json", exclude={"paths", "program"})
         head["paths"] = [p.model_dump(mode="json") for p in changed]
         valid = parse_project(head, "the edited project")
+        program = None
+        if new_doc.program is not None:  # its references to the paths are checked below, against them all
+            try:
+                program = ProgramDoc.model_validate(new_doc.program.model_dump(mode="json"))
+            except ValueError as err:
+                raise StudioError(f"the program: {err}") from None
         fresh = iter(valid.paths)
         paths = [next(fresh) if id(p) not in shared else p for p in new_doc.paths]
         doc = ProjectDoc.model_construct(
@@ -226,6 +233,7 @@ class DocumentState:
             frames=valid.frames,
             robot=valid.robot,
             paths=paths,
+            program=program,
         )
         problems = reference_problems(doc)
         if problems:

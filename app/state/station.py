@@ -113,6 +113,10 @@ class Station:
         new = self._check_name("path", new, self.path_names())
         doc = self.document.edit(old)
         path_in(doc, old).name = new
+        if doc.program is not None:  # the station's program goes on with it
+            for item in doc.program.items:
+                if item.path == old:
+                    item.path = new
         self.document.commit(doc, f"rename path {old} to {new}", select=new)
         for session in self.document.sessions.values():  # every tab building on it goes on with it
             if session.path == old:
@@ -122,6 +126,8 @@ class Station:
         self.document.path(name)
         doc = self.document.edit()
         doc.paths = [p for p in doc.paths if p.name != name]
+        if doc.program is not None:  # and out of the station's program (undo brings both back)
+            doc.program.items = [item for item in doc.program.items if item.path != name]
         self.document.commit(doc, f"delete path {name}")
 
     def duplicate_path(self, name: str) -> str:
@@ -152,11 +158,10 @@ class Station:
         if not path.segments:
             raise StudioError(f"path {name!r} has no segments to reverse")
         length = float(self.document.project.targets(name).s[-1])
-        doc = self.document.edit(name)
-        p = path_in(doc, name)
-        p.segments = [seg.reversed() for seg in p.segments[::-1]]
-        if p.tool_rotation:
-            p.tool_rotation = [[length - s, a] for s, a in p.tool_rotation[::-1]]
+        from cadpath.job.plan import reversed_path
+
+        doc = self.document.edit()
+        doc.paths = [reversed_path(p, length) if p.name == name else p for p in doc.paths]
         self.document.commit(doc, f"reverse path {name}")
 
     def set_path_frame(self, name: str, frame: str | None) -> None:

@@ -21,6 +21,7 @@ from cadpath.project import Project, ProjectDoc
 from .analysis import Analysis
 from .history import DocumentState, StudioError
 from .picking import EDGE_PICKS, FRAME_RULES, MODE_LABELS, MODES, Pick, Picking
+from .program import ProgramEditor
 from .results import Derived, Results
 from .station import MAX_UPLOAD, Station
 
@@ -50,6 +51,7 @@ class StudioState:
         self.station = Station(self.document, self.results)
         self.picking = Picking(self.document, self.results, self.station)
         self.analysis = Analysis(self.document, self.results, self.station)
+        self.program = ProgramEditor(self.document)
 
     # the document's, the most used, named here for short
     @property

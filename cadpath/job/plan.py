@@ -275,4 +275,45 @@ def plan_job(
     return JobPlan(tuple(parts), tuple(links), home_q, times, frame, given_link_time, chosen_link_time)
 
 
-__all__ = ["JobError", "JobItem", "JobPlan", "Part", "plan_job", "reversed_path"]
+def timeline(plan: JobPlan, dt: float = 0.05) -> tuple[FloatArray, FloatArray]:
+    """The whole program's joints in time, for playing it back: ``(t (M,) [s], q (M, 6) [rad])``.
+
+    Each link's joint moves in the time :attr:`JobPlan.link_times` gives them (a smooth step
+    between waypoints, each leg its share by its longest joint travel); each path as its timing
+    moves it, its approach and retract in joint space over their times."""
+    ts: list[FloatArray] = []
+    qs: list[FloatArray] = []
+    clock = 0.0
+
+    def legs(points: FloatArray, total: float) -> None:
+        nonlocal clock
+        span = np.abs(np.diff(points, axis=0)).max(axis=1) if len(points) > 1 else np.zeros(0)
+        shares = span / span.sum() if span.sum() > 0 else np.full(len(span), 1.0 / max(len(span), 1))
+        for k in range(len(span)):
+            duration = float(total * shares[k])
+            n = max(2, int(np.ceil(duration / dt)) + 1)
+            u = np.linspace(0.0, 1.0, n)
+            smooth = u * u * (3.0 - 2.0 * u)
+            ts.append(clock + u * duration)
+            qs.append(points[k] + smooth[:, None] * (points[k + 1] - points[k]))
+            clock += duration
+
+    times = dict.fromkeys(("approach", "path", "retract"), 0.0)
+    k = 0
+    for i, part in enumerate(plan.parts):
+        if i > 0 or plan.home is not None:
+            legs(plan.links[k].waypoints, plan.link_times[k])
+            k += 1
+        times = dict(part.cycle.parts)
+        path = part.cycle.path
+        legs(np.stack([part.q_approach, path.q[0]]), times.get("approach", 0.0))
+        ts.append(clock + np.asarray(path.t))
+        qs.append(np.asarray(path.q))
+        clock += float(path.duration)
+        legs(np.stack([path.q[-1], part.q_retract]), times.get("retract", 0.0))
+    if plan.home is not None:
+        legs(plan.links[k].waypoints, plan.link_times[k])
+    return np.concatenate(ts), np.vstack(qs)
+
+
+__all__ = ["JobError", "JobItem", "JobPlan", "Part", "plan_job", "reversed_path", "timeline"]

@@ -221,6 +221,26 @@ class PathDoc(_Model):
         return keys
 
 
+class ProgramItemDoc(_Model):
+    """One path of the station's program."""
+
+    path: Name
+    reversed: bool = Field(default=False, description="run the path from its end to its start")
+    link: Literal["auto", "joint", "retract", "planned"] = Field(
+        default="auto", description="how the robot gets to this path (auto: joint, else retract, else planned)"
+    )
+
+
+class ProgramDoc(_Model):
+    """The station's program: paths in order, home, the retract clearance of the links."""
+
+    items: list[ProgramItemDoc] = Field(default_factory=list)
+    home_deg: Annotated[list[float], Field(min_length=6, max_length=6)] | None = Field(
+        default=None, description="home joints [deg] the program starts from and returns to"
+    )
+    clearance: float = Field(default=0.05, ge=0.0, le=1.0, description="retract links: height along the tool axis [m]")
+
+
 class ProjectDoc(_Model):
     """The whole project document."""
 
@@ -230,6 +250,7 @@ class ProjectDoc(_Model):
     frames: list[FrameDoc] = Field(default_factory=list)
     robot: RobotDoc = Field(default_factory=RobotDoc)
     paths: list[PathDoc] = Field(default_factory=list)
+    program: ProgramDoc | None = Field(default=None, description="the station's program (cadpath program)")
 
 
 def reference_problems(doc: ProjectDoc) -> list[str]:
@@ -253,4 +274,9 @@ def reference_problems(doc: ProjectDoc) -> list[str]:
         if p.frame is not None and p.frame not in frames:
             known = ", ".join(sorted(frames)) or "none defined"
             problems.append(f"paths[{i}].frame: {p.frame!r} is not a frame of this project ({known})")
+    paths = {p.name for p in doc.paths}
+    for i, item in enumerate(doc.program.items if doc.program is not None else []):
+        if item.path not in paths:
+            known = ", ".join(sorted(paths)) or "none defined"
+            problems.append(f"program.items[{i}].path: {item.path!r} is not a path of this project ({known})")
     return problems
