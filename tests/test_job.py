@@ -222,3 +222,20 @@ def test_the_command_line_writes_the_program(tmp_path, capsys):
     assert code == 0 and out.read_text().startswith("def job():")
     said = capsys.readouterr().out
     assert "program: 2 paths, 3 links, cycle time" in said
+
+
+def test_a_link_through_the_safe_plane_rises_to_its_height(demo):
+    from cadpath.project.schema import ProgramDoc, ProgramItemDoc
+
+    doc = demo.doc.model_copy(deep=True)
+    doc.program = ProgramDoc(
+        items=[ProgramItemDoc(path="seam"), ProgramItemDoc(path="plate_edge", link="plane")], safe_plane=0.25
+    )
+    plan = plan_job(demo.derive(doc))
+    link = plan.links[0]
+    assert link.clear and link.strategy == "plane" and len(link.inner) == 2
+    np.testing.assert_allclose(demo.robot().fk(link.inner)[:, 2, 3], 0.25, atol=1e-6)  # both above-points on the plane
+    assert not _dense_sweep_collides(demo, link.waypoints)
+    doc.program.safe_plane = None
+    with_none = plan_job(demo.derive(doc))
+    assert not with_none.links[0].clear and "no safe plane" in with_none.links[0].blocked

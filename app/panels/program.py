@@ -21,7 +21,9 @@ class ProgramPanel(Panel):
         self.down = gui.add_button("Down")
         self.reverse = gui.add_button("Reverse")
         self.remove = gui.add_button("Remove from the program")
-        self.link = gui.add_dropdown("Link to it", ("auto", "joint", "retract", "planned"), initial_value="auto")
+        self.link = gui.add_dropdown(
+            "Link to it", ("auto", "joint", "retract", "plane", "planned"), initial_value="auto"
+        )
         self.add_path = gui.add_dropdown("Path to add", ("-",), initial_value="-")
         self.add = gui.add_button("Add to the program")
         self.home = gui.add_text("Home (deg)", initial_value="", hint="j1,...,j6; empty: no home")

@@ -12,6 +12,8 @@ each joint it rides on. The strategies, tried in order for ``"auto"``:
 - ``retract``: up along the tool axis to a clearance, across to the clearance above the next
   approach point, down to it: three joint moves, the points above found by the IK along the tool
   axis in each path's own branch;
+- ``plane``: the same through the cell's safe plane: up the tool axis until the TCP reaches the
+  plane's height (world z), across, and down (for a tool pointing down or sideways-down);
 - ``planned``: a collision-free joint-space plan with OMPL's RRT-Connect within the joint limits,
   shortcut and smoothed by OMPL's path simplifier, then checked by the dense sweep above (at a
   finer step than the planner's own motion check); its waypoints become joint moves.
@@ -37,7 +39,7 @@ SWEEP = 0.002
 PLANNER_SWEEP = 10.0
 #: Time the planner may take per attempt [s].
 PLAN_TIME = 2.0
-STRATEGIES = ("auto", "joint", "retract", "planned")
+STRATEGIES = ("auto", "joint", "retract", "plane", "planned")
 _SEEDED = False
 
 
@@ -158,6 +160,18 @@ def _planned(
     return pts, ""
 
 
+def _to_plane(pose: FloatArray, height: float) -> float | None:
+    """How far back along its tool axis the TCP at ``pose`` reaches the height ``height`` [m]
+    (0 when above it already), or None when that axis does not rise (a tool pointing up or flat)."""
+    rise = -float(pose[2, 2])  # the way back along the tool z, its world z per metre
+    gap = height - float(pose[2, 3])
+    if gap <= 0:
+        return 0.001
+    if rise < 0.2:
+        return None
+    return gap / rise
+
+
 def plan_link(
     robot: Any,
     checker: Any,
@@ -168,30 +182,46 @@ def plan_link(
     pose_from: FloatArray | None = None,
     pose_to: FloatArray | None = None,
     clearance: float = 0.05,
+    plane: float | None = None,
     seconds: float = PLAN_TIME,
     seed: int = 1,
 ) -> Link:
     """The linking move from joints ``q_from`` to ``q_to`` (see the module docstring).
-    ``pose_from`` / ``pose_to``: the tool poses there (world), for ``retract``."""
+    ``pose_from`` / ``pose_to``: the tool poses there (world), for ``retract`` and ``plane``;
+    ``clearance``: the retract's distance [m]; ``plane``: the safe plane's height [m, world z]."""
     from cadpath.errors import GeometryError
 
     if strategy not in STRATEGIES:
         raise GeometryError(f"a link's strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
     started = time.perf_counter()
     q0, q1 = np.asarray(q_from, dtype=np.float64), np.asarray(q_to, dtype=np.float64)
-    order = ("joint", "retract", "planned") if strategy == "auto" else (strategy,)
+    order = (
+        ("joint", "retract", *(("plane",) if plane is not None else ()), "planned")
+        if strategy == "auto"
+        else (strategy,)
+    )
     why: list[str] = []
     for name in order:
         if name == "joint":
             pts = np.stack([q0, q1])
             blocked = first_collision(robot, checker, pts)
-        elif name == "retract":
+        elif name in ("retract", "plane"):
             if pose_from is None or pose_to is None:
-                why.append("retract: no tool poses given")
+                why.append(f"{name}: no tool poses given")
                 continue
-            up, blocked = _line_joints(robot, pose_from, clearance, q0, checker)
+            if name == "plane":
+                if plane is None:
+                    why.append("plane: the program has no safe plane")
+                    continue
+                d0, d1 = _to_plane(pose_from, plane), _to_plane(pose_to, plane)
+                if d0 is None or d1 is None:
+                    why.append("plane: the tool does not point down at the safe plane (no way up its axis)")
+                    continue
+            else:
+                d0 = d1 = clearance
+            up, blocked = _line_joints(robot, pose_from, d0, q0, checker)
             if not blocked:
-                down, blocked = _line_joints(robot, pose_to, clearance, q1, checker)
+                down, blocked = _line_joints(robot, pose_to, d1, q1, checker)
             if not blocked:  # joint moves up, across and down, in the branches of the two paths
                 pts = np.stack([q0, up[-1], down[-1], q1])
                 blocked = first_collision(robot, checker, pts)

@@ -213,8 +213,9 @@ def plan_job(
         raise JobError("the program has no paths")
     if home is None and doc_program is not None and doc_program.home_deg is not None:
         home = project.robot().from_controller(np.radians(doc_program.home_deg))
+    plane = None
     if doc_program is not None:
-        clearance = doc_program.clearance
+        clearance, plane = doc_program.clearance, doc_program.safe_plane
     home_q = None if home is None else np.asarray(home, dtype=np.float64)
     robot = project.robot()
     checker = project.checker()[1] if project.doc.cell else None
@@ -255,21 +256,13 @@ def plan_job(
     if home_q is not None:
         where.append((parts[-1].q_retract, parts[-1].pose_retract, home_q, None, "auto"))
     for q0, p0, q1, p1, strategy in where:
-        if strategy == "retract" and (p0 is None or p1 is None):
-            strategy = "auto"
-        links.append(
-            plan_link(
-                robot,
-                checker,
-                q0,
-                q1,
-                strategy=strategy,
-                pose_from=p0,
-                pose_to=p1,
-                clearance=clearance,
-                seconds=seconds,
-            )
-        )
+        if strategy in ("retract", "plane") and (p0 is None or p1 is None):
+            strategy = "auto"  # from or to home: no tool axis to move along
+        link = plan_link(
+            robot, checker, q0, q1, strategy=strategy, pose_from=p0, pose_to=p1, clearance=clearance, plane=plane,
+            seconds=seconds,
+        )  # fmt: skip
+        links.append(link)
     times = tuple(_link_time(robot, link.waypoints, jm) for link in links)
     frame = parts[0].project.path_doc(parts[0].item.path).frame
     return JobPlan(tuple(parts), tuple(links), home_q, times, frame, given_link_time, chosen_link_time)

@@ -226,8 +226,8 @@ class ProgramItemDoc(_Model):
 
     path: Name
     reversed: bool = Field(default=False, description="run the path from its end to its start")
-    link: Literal["auto", "joint", "retract", "planned"] = Field(
-        default="auto", description="how the robot gets to this path (auto: joint, else retract, else planned)"
+    link: Literal["auto", "joint", "retract", "plane", "planned"] = Field(
+        default="auto", description="how the robot gets to this path (auto: joint, retract, plane, then planned)"
     )
 
 
@@ -239,6 +239,9 @@ class ProgramDoc(_Model):
         default=None, description="home joints [deg] the program starts from and returns to"
     )
     clearance: float = Field(default=0.05, ge=0.0, le=1.0, description="retract links: height along the tool axis [m]")
+    safe_plane: float | None = Field(
+        default=None, ge=-10.0, le=10.0, description="plane links: the cell's safe height [m, world z]"
+    )
 
 
 class ProjectDoc(_Model):
