@@ -37,7 +37,7 @@ def main() -> None:
     for workers in (1, 2):
         started = time.perf_counter()
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
             silence_logs=40,
         )  # fmt: skip
         client = Client(cluster)

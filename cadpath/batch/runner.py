@@ -66,7 +66,7 @@ def _client(scheduler: str | None, workers: int | None, timeout: float = 10.0) -
     # cadpath reads STEP files in a child process of its own (cadpath.isolation): workers may have children
     dask.config.set({"distributed.worker.daemon": False})
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
+        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
         silence_logs=40,
     )  # fmt: skip
     return Client(cluster)
