@@ -254,3 +254,24 @@ def test_the_rotation_search_returns_the_joint_path_of_its_optimum(x):
     )
     assert scored == pytest.approx(cost, rel=1e-9)
     assert res.report.fraction == 1.0
+
+
+def test_the_base_search_counts_without_explaining_and_the_verdicts_stay():
+    from dataclasses import replace
+    from pathlib import Path as FilePath
+
+    from cadpath.project import Project
+    from cadpath.reach import check_reachability
+
+    project = Project.open(FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json")
+    far = np.array(project.robot().base)
+    far[0, 3] += 0.6  # half the seam out of reach
+    robot = replace(project.robot(), base=far)
+    targets = project.targets("seam")
+    told = check_reachability(robot, targets, collisions=False)
+    counted = check_reachability(robot, targets, collisions=False, explain=False)
+    assert 0 < int(told.ok.sum()) < len(targets)
+    np.testing.assert_array_equal(told.ok, counted.ok)
+    assert list(told.reason) == list(counted.reason)
+    unreachable = told.reason == "unreachable"
+    assert unreachable.any() and all(told.detail[unreachable]) and not any(counted.detail[unreachable])

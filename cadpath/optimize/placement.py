@@ -76,7 +76,7 @@ def placement_score(
     from dataclasses import replace as _replace
 
     placed = _replace(robot, base=_pose(x, y, z, np.radians(yaw_deg)))
-    reps = [check_reachability(placed, t, collisions=False) for t in paths]
+    reps = [check_reachability(placed, t, collisions=False, explain=False) for t in paths]  # counts only
     total = sum(len(t) for t in paths)
     margin = min((float(np.min(r.singularity_ratio)) for r in reps if len(r)), default=0.0)
     return sum(int(r.ok.sum()) for r in reps) / max(total, 1), min(margin, 10.0)

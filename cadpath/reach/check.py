@@ -152,6 +152,7 @@ def check_reachability(
     config: Mapping[str, int] | None = None,
     options: ReachOptions | None = None,
     branches: Any = None,
+    explain: bool = True,
 ) -> ReachReport:
     """Check that a robot can follow a path's targets, target by target, with reasons.
 
@@ -171,6 +172,8 @@ def check_reachability(
         options: thresholds (:class:`~cadpath.reach.report.ReachOptions`).
         branches: the IK branch (0 to 7) to take at each target, shape (N,), e.g. an optimiser's
             choice; -1 leaves a target's choice free. None: chosen here.
+        explain: say why each unreachable target is out of reach (``detail``); a search that
+            only counts (base placement) leaves it out: the verdicts are the same.
 
     Returns:
         :class:`~cadpath.reach.report.ReachReport`. Unreachable targets are results, not errors.
@@ -233,7 +236,7 @@ def check_reachability(
     for k in np.flatnonzero(~has):
         if not any_solved[k]:
             reason[k] = "unreachable"
-            detail[k] = robot.explain(poses[k])
+            detail[k] = robot.explain(poses[k]) if explain else ""
         elif not in_limits[k]:
             reason[k] = "joint_limit"
             detail[k] = "every IK solution has a joint outside its limits"
