@@ -131,8 +131,12 @@ def check_count(n_targets: float, what: str) -> int:
 
 
 def distinct(p: FloatArray, q: FloatArray, names: str) -> float:
-    """Distance |q - p| [m], refusing coincident points."""
+    """Distance |q - p| [m], refusing coincident points and points too far apart to measure."""
     dist = float(np.linalg.norm(q - p))
+    if not np.isfinite(dist):
+        raise GeometryError(
+            f"{names} are too far apart to measure ({_show(p)} and {_show(q)}); give coordinates in metres"
+        )
     if dist <= tol.COINCIDENT:
         raise GeometryError(
             f"{names} are coincident ({_show(p)} and {_show(q)}); they must be at least {tol.COINCIDENT:g} m apart"
