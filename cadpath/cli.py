@@ -370,9 +370,7 @@ def _cmd_program(args: argparse.Namespace) -> int:
     arm = spec(project.doc.robot.model)
     fmt = args.format or programs_for(arm.vendor)[0]
     home = None if args.home_deg is None else robot.from_controller(np.radians(parse_joints(args.home_deg)))
-    moves = JointMoves(
-        fmt if fmt in ("urscript", "rapid", "krl", "fanuc") else "optimal", 0.5, robot.spec.max_tcp_speed
-    )
+    moves = JointMoves(fmt, max_tcp_speed=robot.spec.max_tcp_speed)  # as the program writes its joint moves
     speed, accel = args.speed_mm_s / 1e3, args.accel_mm_s2 / 1e3
     plan = plan_job(project, home=home, order=args.order, speed=speed, accel=accel, joint_moves=moves)
     print(plan.summary())

@@ -163,9 +163,9 @@ def test_the_order_of_six_paths_is_the_brute_force_optimum():
 
     for home in (None, np.zeros(6)):
         chosen = best_order(starts, ends, move, home)
-        from cadpath.job.order import _cost_fn
+        from cadpath.job.order import link_costs
 
-        tables = _cost_fn(starts, ends, home, move)
+        tables = link_costs(starts, ends, home, move)
         best = min(
             order_cost((perm, rev), *tables)
             for perm in itertools.permutations(range(n))
@@ -185,9 +185,9 @@ def test_many_paths_take_the_heuristic_and_a_valid_order():
         return joint_move_time(a, b, np.full(6, 2.0), np.full(6, 4.0))
 
     chosen = best_order(starts, ends, move)
-    from cadpath.job.order import _cost_fn
+    from cadpath.job.order import link_costs
 
-    tables = _cost_fn(starts, ends, None, move)
+    tables = link_costs(starts, ends, None, move)
     assert not chosen.exact and sorted(chosen.paths) == list(range(n))
     given = order_cost((tuple(range(n)), (False,) * n), *tables)
     assert chosen.cost == pytest.approx(order_cost(chosen, *tables)) and chosen.cost < given

@@ -23,8 +23,8 @@ class PlannedProgram:
     """Times of the playback samples [s], (M,)."""
     q: Any
     """Joints at those times, (M, 6) [rad]."""
-    key: str
-    """The document's program and paths as planned (a plan of another document is stale)."""
+    doc: Any
+    """The document version planned (each edit makes a new one; a plan of another is stale)."""
 
 
 class ProgramEditor:
@@ -109,14 +109,6 @@ class ProgramEditor:
 
     # -- plan and playback -------------------------------------------------------------------
 
-    def _key(self) -> str:
-        doc = self.document.doc
-        return (
-            (doc.program.model_dump_json() if doc.program else "")
-            + doc.robot.model_dump_json()
-            + "".join(p.model_dump_json() for p in doc.paths)
-        )
-
     def plan(self, order: str = "given", speed: float = 0.05, accel: float = 0.5) -> PlannedProgram:
         """Plan the program as the document has it (or, empty, every path in the list's order)."""
         from cadpath.errors import CadpathError
@@ -135,11 +127,11 @@ class ProgramEditor:
         except CadpathError as err:
             raise StudioError(f"the program cannot be planned: {err}") from err
         t, q = timeline(plan)
-        self.planned = PlannedProgram(plan, t, q, self._key())
+        self.planned = PlannedProgram(plan, t, q, self.document.doc)
         return self.planned
 
     def stale(self) -> bool:
-        return self.planned is None or self.planned.key != self._key()
+        return self.planned is None or self.planned.doc is not self.document.doc
 
     def joints_at(self, at: float) -> Any:
         if self.planned is None:

@@ -158,10 +158,8 @@ class Station:
         if not path.segments:
             raise StudioError(f"path {name!r} has no segments to reverse")
         length = float(self.document.project.targets(name).s[-1])
-        from cadpath.job.plan import reversed_path
-
         doc = self.document.edit()
-        doc.paths = [reversed_path(p, length) if p.name == name else p for p in doc.paths]
+        doc.paths = [p.reversed(length) if p.name == name else p for p in doc.paths]
         self.document.commit(doc, f"reverse path {name}")
 
     def set_path_frame(self, name: str, frame: str | None) -> None:

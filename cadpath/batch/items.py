@@ -20,22 +20,28 @@ import numpy as np
 from cadpath.checks import FloatArray
 
 #: Bumped when an item's results would change for the same inputs (old cache entries then miss).
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2
 
 
 def item_key(item: dict[str, Any], settings: dict[str, Any]) -> str:
     """The content key of an item: its project file's text, the meshes it loads (their bytes), its
     variant and the study's settings. A rerun finds a finished item by it; any change misses."""
-    from cadpath.project.document import read_project
-
     project = Path(item["project"])
     digest = hashlib.sha256()
     digest.update(json.dumps([RESULTS_VERSION, item["variant"], settings], sort_keys=True, default=str).encode())
     digest.update(project.read_bytes())
-    for part in read_project(project).cell:
-        mesh = Path(part.mesh) if Path(part.mesh).is_absolute() else project.parent / part.mesh
-        digest.update(_file_digest(str(mesh.resolve()), mesh.stat().st_mtime_ns if mesh.exists() else 0))
+    for mesh in _meshes(str(project.resolve()), project.stat().st_mtime_ns):
+        digest.update(_file_digest(str(mesh), mesh.stat().st_mtime_ns if mesh.exists() else 0))
     return digest.hexdigest()[:24]
+
+
+@lru_cache(maxsize=64)
+def _meshes(project_file: str, mtime_ns: int) -> tuple[Path, ...]:
+    """The mesh files a project loads (read once per file version: a study's variants share it)."""
+    from cadpath.project.document import read_project
+
+    here = Path(project_file).parent
+    return tuple((here / part.mesh).resolve() for part in read_project(project_file).cell)
 
 
 @lru_cache(maxsize=256)
@@ -219,6 +225,7 @@ def _run(item: dict[str, Any], settings: dict[str, Any], out: dict[str, Any], sc
     out["cycle_s"] = sum(cycles) if cycles and all(c is not None for c in cycles) and "timing" in steps else None
     out["thumbnail"] = thumbnail(project, names, ok)
     out["robot"] = project.doc.robot.model
+    out["project"] = project.doc.model_dump(mode="json") if item["variant"] else None  # saved beside its programs
 
 
 __all__ = ["RESULTS_VERSION", "item_key", "placement_chunk", "run_item", "thumbnail"]

@@ -59,7 +59,7 @@ def as_csv(results: list[dict[str, Any]]) -> str:
 
 
 def as_json(study: Any, results: list[dict[str, Any]], wall: float, computed: int = 0) -> str:
-    items = [{k: v for k, v in r.items() if k not in ("programs", "thumbnail")} for r in results]
+    items = [{k: v for k, v in r.items() if k not in ("programs", "thumbnail", "project")} for r in results]
     return json.dumps(
         {"study": study.name, "steps": list(study.steps), "wall_s": wall, "computed": computed, "items": items},
         indent=2,

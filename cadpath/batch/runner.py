@@ -95,9 +95,6 @@ def run_study(
     Raises:
         StudyError: the scheduler cannot be reached.
     """
-    from cadpath.batch.variants import apply_variant, save_beside
-    from cadpath.project import Project
-
     folder = Path(out).resolve()
     started = time.perf_counter()
     settings = study.settings()
@@ -143,7 +140,7 @@ def run_study(
                     result = {"name": spec["name"], "status": "error", "error": f"{type(err).__name__}: {err}"}
                 results[spec["name"]] = result
                 computed.append(spec["name"])
-                _write_item(folder, spec, result, apply_variant, save_beside, Project)
+                _write_item(folder, spec, result)
                 if result["status"] == "ok":  # a failure is not cached: the next run tries again
                     write_atomic(folder / "cache" / f"{key}.json", json.dumps(result))
                 say(len(computed))
@@ -163,16 +160,20 @@ def run_study(
     return StudyRun(tuple(ordered), tuple(computed), wall, folder)
 
 
-def _write_item(
-    folder: Path, spec: dict[str, Any], result: dict[str, Any], apply_variant: Any, save_beside: Any, project_cls: Any
-) -> None:
+def _write_item(folder: Path, spec: dict[str, Any], result: dict[str, Any]) -> None:
+    """An item's files: its programs, its result and (a variant) the varied project the worker
+    ran, with its meshes beside it."""
+    from cadpath.batch.variants import save_beside
+    from cadpath.project import Project, ProjectDoc
+
     here = _item_folder(folder, spec["name"])
     for name, text in result.get("programs", {}).items():
         write_atomic(here / name, text)
-    if result["status"] == "ok" and spec["variant"]:
-        varied = apply_variant(project_cls.open(spec["project"]), spec["variant"])
+    if result["status"] == "ok" and result.get("project") is not None:
+        varied = Project(ProjectDoc.model_validate(result["project"]), Path(spec["project"]).resolve().parent)
         save_beside(varied, here / "project.json")
-    write_atomic(here / "result.json", json.dumps({k: v for k, v in result.items() if k != "programs"}, indent=2))
+    kept = {k: v for k, v in result.items() if k not in ("programs", "project")}
+    write_atomic(here / "result.json", json.dumps(kept, indent=2))
 
 
 __all__ = ["StudyRun", "run_study", "write_atomic"]

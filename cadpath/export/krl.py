@@ -221,12 +221,16 @@ class _Src(ProgramWriter):
         return ["END"]
 
 
+def axes(q: np.ndarray) -> str:
+    """Joints (6,) [rad] as KRL axis fields, ``A1 ...,A6 ...`` [deg]."""
+    return ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(q)))
+
+
 def _dat(job: ExportJob, moves: list[Move], prog: str, pp: str, status: dict[str, str] | None = None) -> str:
     """The ``.dat``: one ``DECL E6POS`` per move end and via point (mm, degrees), external axes 0."""
     lines = [f"DEFDAT {prog}"]
     if job.home is not None:
-        axes = ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(job.home)))
-        lines.append(f"  DECL E6AXIS {pp}HOME={{{axes},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}")
+        lines.append(f"  DECL E6AXIS {pp}HOME={{{axes(job.home)},E1 0,E2 0,E3 0,E4 0,E5 0,E6 0}}")
     tags, poses = named_points(moves, "V")
     for tag, text in zip(tags, _frames(poses), strict=True):
         lines.append(f"  DECL E6POS {pp}{tag}={text[:-1]}{(status or {}).get(tag, '')}{_E6}")

@@ -33,7 +33,7 @@ class Order:
     exact: bool
 
 
-def _cost_fn(
+def link_costs(
     starts: FloatArray, ends: FloatArray, home: FloatArray | None, move: Callable[[FloatArray, FloatArray], float]
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """link[i, d, j, e]: from path i run in direction d to path j in direction e; from_home[j, e];
@@ -78,7 +78,14 @@ def best_order(
     n = len(starts)
     if n == 0:
         return Order((), (), 0.0, True)
-    link, from_home, to_home = _cost_fn(starts, ends, home, move)
+    return solve_order(*link_costs(starts, ends, home, move))
+
+
+def solve_order(link: FloatArray, from_home: FloatArray, to_home: FloatArray) -> Order:
+    """:func:`best_order` on the cost tables of :func:`link_costs`."""
+    n = len(from_home)
+    if n == 0:
+        return Order((), (), 0.0, True)
     if n <= EXACT_UP_TO:
         return _held_karp(n, link, from_home, to_home)
     return _two_opt(n, link, from_home, to_home)
@@ -146,4 +153,4 @@ def _two_opt(n: int, link: FloatArray, from_home: FloatArray, to_home: FloatArra
     return Order(tuple(paths), tuple(rev), cost, False)
 
 
-__all__ = ["EXACT_UP_TO", "Order", "best_order", "order_cost"]
+__all__ = ["EXACT_UP_TO", "Order", "best_order", "link_costs", "order_cost", "solve_order"]

@@ -67,19 +67,30 @@ class JobPlan:
     """When the order was chosen: the chosen order's linking time by straight joint moves [s]
     (the planned links may take longer where they go round an obstacle)."""
 
+    def link_before(self, k: int) -> int | None:
+        """The index in :attr:`links` of the link into part ``k`` (None: the first part without a
+        home, which the program starts at)."""
+        index = k if self.home is not None else k - 1
+        return index if index >= 0 else None
+
+    @property
+    def link_home(self) -> int | None:
+        """The index of the link back home (None without a home)."""
+        return len(self.links) - 1 if self.home is not None else None
+
     @property
     def parts_times(self) -> list[tuple[str, float]]:
         """(what, seconds) in program order: links and paths (with their approach and retract)."""
         out = []
-        k = 0
-        for i, part in enumerate(self.parts):
-            if i > 0 or self.home is not None:
-                out.append((f"link to {part.item.path} ({self.links[k].strategy or 'blocked'})", self.link_times[k]))
-                k += 1
+        for k, part in enumerate(self.parts):
+            i = self.link_before(k)
+            if i is not None:
+                out.append((f"link to {part.item.path} ({self.links[i].strategy or 'blocked'})", self.link_times[i]))
             name = part.item.path + (" reversed" if part.item.reversed else "")
             out.append((f"path {name} (approach, path, retract)", part.cycle.total))
-        if self.home is not None:
-            out.append((f"link home ({self.links[k].strategy or 'blocked'})", self.link_times[k]))
+        if self.link_home is not None:
+            link = self.links[self.link_home]
+            out.append((f"link home ({link.strategy or 'blocked'})", self.link_times[self.link_home]))
         return out
 
     @property
@@ -110,16 +121,6 @@ class JobPlan:
         return "\n".join(lines)
 
 
-def reversed_path(doc: Any, length: float) -> Any:
-    """A path document run the other way: segments in reverse order, each from its end to its
-    start (a tool rotation keeps its angles at the same places); ``length``: the path's [m]."""
-    out = doc.model_copy(deep=True)
-    out.segments = [seg.reversed() for seg in doc.segments[::-1]]
-    if doc.tool_rotation:
-        out.tool_rotation = [[length - s, a] for s, a in doc.tool_rotation[::-1]]
-    return out
-
-
 def _running(project: Any, item: JobItem) -> Any:
     names = [p.name for p in project.doc.paths if p.segments]
     if item.path not in names:
@@ -130,15 +131,14 @@ def _running(project: Any, item: JobItem) -> Any:
         return project
     doc = project.doc.model_copy(deep=True)
     length = float(project.targets(item.path).s[-1])
-    doc.paths = [reversed_path(p, length) if p.name == item.path else p for p in doc.paths]
+    doc.paths = [p.reversed(length) if p.name == item.path else p for p in doc.paths]
     return project.derive(doc)
 
 
-def _part(project: Any, item: JobItem, *, speed: float, accel: float, approach: float, checker: Any) -> Part:
+def _part(project: Any, item: JobItem, *, speed: float, accel: float, approach: float) -> Part:
     from cadpath.errors import ExportError
     from cadpath.export import ExportOptions, export_path
     from cadpath.path.poses import approach_pose
-    from cadpath.reach import check_reachability
     from cadpath.timing import cycle_time
 
     running = _running(project, item)
@@ -150,7 +150,8 @@ def _part(project: Any, item: JobItem, *, speed: float, accel: float, approach: 
         raise JobError(f"path {item.path!r}{' reversed' if item.reversed else ''}: {err}") from None
     job = result.job
     targets = running.targets(item.path)
-    report = check_reachability(running.robot(), targets, cell=checker, collisions=checker is not None)
+    # the joints the program runs: the export's check of approach, path and retract, the path's part
+    report = result.report.part(result.approach_count, result.approach_count + len(targets))
     cycle = cycle_time(running.robot(), targets, speed=speed, accel=accel, approach=approach, report=report)
     poses = targets.poses
     q_ret = job.q_retract if job.q_retract is not None else np.asarray(result.report.q[-1])
@@ -198,7 +199,7 @@ def plan_job(
     Raises:
         JobError: an unknown path, a path that fails its check, an unknown order.
     """
-    from cadpath.job.order import best_order, order_cost
+    from cadpath.job.order import link_costs, order_cost, solve_order
     from cadpath.timing import JointMoves
 
     if order not in ("given", "auto"):
@@ -220,7 +221,7 @@ def plan_job(
     robot = project.robot()
     checker = project.checker()[1] if project.doc.cell else None
     jm = joint_moves or JointMoves("optimal")
-    kw: dict[str, Any] = {"speed": speed, "accel": accel, "approach": approach, "checker": checker}
+    kw: dict[str, Any] = {"speed": speed, "accel": accel, "approach": approach}
     given_link_time = chosen_link_time = None
     if order == "auto":
         both = {
@@ -234,13 +235,10 @@ def plan_job(
         def move(a: FloatArray, b: FloatArray) -> float:
             return _link_time(robot, np.stack([a, b]), jm)
 
-        chosen = best_order(starts, ends, move, home_q)
+        tables = link_costs(starts, ends, home_q, move)  # once, for the chosen order and the listed one
+        chosen = solve_order(*tables)
         chosen_link_time = chosen.cost
-        from cadpath.job.order import _cost_fn
-
-        given_link_time = order_cost(
-            (tuple(range(len(items))), tuple(it.reversed for it in items)), *_cost_fn(starts, ends, home_q, move)
-        )
+        given_link_time = order_cost((tuple(range(len(items))), tuple(it.reversed for it in items)), *tables)
         items = [
             JobItem(items[i].path, rev, items[i].link) for i, rev in zip(chosen.paths, chosen.reversed, strict=True)
         ]
@@ -291,12 +289,10 @@ def timeline(plan: JobPlan, dt: float = 0.05) -> tuple[FloatArray, FloatArray]:
             qs.append(points[k] + smooth[:, None] * (points[k + 1] - points[k]))
             clock += duration
 
-    times = dict.fromkeys(("approach", "path", "retract"), 0.0)
-    k = 0
-    for i, part in enumerate(plan.parts):
-        if i > 0 or plan.home is not None:
-            legs(plan.links[k].waypoints, plan.link_times[k])
-            k += 1
+    for k, part in enumerate(plan.parts):
+        i = plan.link_before(k)
+        if i is not None:
+            legs(plan.links[i].waypoints, plan.link_times[i])
         times = dict(part.cycle.parts)
         path = part.cycle.path
         legs(np.stack([part.q_approach, path.q[0]]), times.get("approach", 0.0))
@@ -304,9 +300,9 @@ def timeline(plan: JobPlan, dt: float = 0.05) -> tuple[FloatArray, FloatArray]:
         qs.append(np.asarray(path.q))
         clock += float(path.duration)
         legs(np.stack([path.q[-1], part.q_retract]), times.get("retract", 0.0))
-    if plan.home is not None:
-        legs(plan.links[k].waypoints, plan.link_times[k])
+    if plan.link_home is not None:
+        legs(plan.links[plan.link_home].waypoints, plan.link_times[plan.link_home])
     return np.concatenate(ts), np.vstack(qs)
 
 
-__all__ = ["JobError", "JobItem", "JobPlan", "Part", "plan_job", "reversed_path", "timeline"]
+__all__ = ["JobError", "JobItem", "JobPlan", "Part", "plan_job", "timeline"]

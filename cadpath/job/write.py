@@ -18,29 +18,31 @@ import numpy as np
 
 from cadpath.job.plan import JobError, JobPlan
 
-PROGRAM_FORMATS = ("urscript", "rapid", "krl", "fanuc")
-
 
 def _part_files(
     plan: JobPlan, fmt: str, speed: float, accel: float, blend: float, approach: float, arcs: str
-) -> list[list[tuple[str, str]]]:
+) -> tuple[list[list[tuple[str, str]]], float]:
+    """Each path's own export in ``fmt`` (its files), and the joint speed the exports write [rad/s]."""
     from cadpath.export import ExportOptions, export_path
 
     out = []
+    joint_speed = 0.0
     for part in plan.parts:
         options = ExportOptions(
             fmt, path=part.item.path, frame=plan.frame or "world", speed=speed, acceleration=accel, blend=blend,
             approach=approach, arcs=arcs,
         )  # fmt: skip
-        out.append(list(export_path(part.project, options).files))
-    return out
+        result = export_path(part.project, options)
+        out.append(list(result.files))
+        joint_speed = result.job.joint_speed
+    return out, joint_speed
 
 
 def _before(plan: JobPlan, k: int) -> tuple[str, np.ndarray]:
     """The joint waypoints written before part ``k``: its link's inner ones (a link ends where the
     path's own first joint move goes); none before the first part without a home."""
-    index = k if plan.home is not None else k - 1
-    if index < 0:
+    index = plan.link_before(k)
+    if index is None:
         return "", np.zeros((0, 6))
     return "to " + plan.parts[k].item.path, plan.links[index].inner
 
@@ -53,11 +55,13 @@ def _say(plan: JobPlan) -> list[str]:
     return lines
 
 
-def _urscript(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list[tuple[str, str]]:
+def _urscript(
+    plan: JobPlan, parts: list[list[tuple[str, str]]], name: str, joint_speed: float
+) -> list[tuple[str, str]]:
     from cadpath.export.urscript import _joints
 
     lines = [f"def {name}():"] + [f"  # {s}" for s in _say(plan)]
-    qa, qv = 1.0, 0.5  # the exports' joint moves: a = 2 v, v = the default joint speed
+    qa, qv = 2.0 * joint_speed, joint_speed  # as the paths' own joint moves: a = 2 v
     if plan.home is not None:
         lines.append(f"  movej({_joints(plan.home)}, a={qa:.6f}, v={qv:.6f})  # home")
     for k, files in enumerate(parts):
@@ -85,7 +89,7 @@ def _renamed(text: str, names: list[str], suffix: str) -> str:
     return pattern.sub(lambda m: m.group(1) + suffix, text)
 
 
-def _rapid(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list[tuple[str, str]]:
+def _rapid(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str, joint_speed: float) -> list[tuple[str, str]]:
     from cadpath.export.rapid import EXTAX, _vec
 
     decls, procs, calls, first = [], [], [], {}
@@ -140,10 +144,12 @@ _KRL_DEF = re.compile(r"^\s*DEF\s+(\w+)\s*\(", re.MULTILINE)
 
 
 def _axes(q: np.ndarray) -> str:
-    return "{" + ",".join(f"A{k + 1} {v:.6f}" for k, v in enumerate(np.degrees(q))) + "}"
+    from cadpath.export.krl import axes
+
+    return "{" + axes(q) + "}"
 
 
-def _krl(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list[tuple[str, str]]:
+def _krl(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str, joint_speed: float) -> list[tuple[str, str]]:
     src_main = [f"DEF {name}()"] + [f"  ; {s}" for s in _say(plan)] + ["  BAS(#INITMOV, 0)"]
     locals_, dat = [], [f"DEFDAT {name}"]
     if plan.home is not None:
@@ -173,7 +179,7 @@ def _shifted(text: str, shift: int) -> str:
     return re.sub(r"P\[(\d+)\]", lambda m: f"P[{int(m.group(1)) + shift}]", text)
 
 
-def _fanuc(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list[tuple[str, str]]:
+def _fanuc(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str, joint_speed: float) -> list[tuple[str, str]]:
     from cadpath.robot.models import controller_joints, spec
 
     arm = spec(plan.parts[0].project.doc.robot.model)
@@ -193,9 +199,11 @@ def _fanuc(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list
         ])  # fmt: skip
         return count
 
-    pct = max(1, min(100, round(100 * 0.5 / np.pi)))  # the exports' joint speed
+    from cadpath.timing import JointMoves
+
+    pct = round(100 * JointMoves("fanuc", joint_speed).share)  # the paths' own J moves' percentage
     if plan.home is not None:
-        mn.append(f"J P[{joint_point(plan.home)}] {pct}% FINE ; ! home")
+        mn.append(f"J P[{joint_point(plan.home)}] {pct}% FINE ;")
     for k, files in enumerate(parts):
         text = files[0][1]
         lines = text.rstrip("\n").split("\n")
@@ -216,7 +224,7 @@ def _fanuc(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list
     if plan.home is not None:
         for q in plan.links[-1].inner:
             mn.append(f"J P[{joint_point(q)}] {pct}% FINE ;")
-        mn.append(f"J P[{joint_point(plan.home)}] {pct}% FINE ; ! home")
+        mn.append(f"J P[{joint_point(plan.home)}] {pct}% FINE ;")
     out_mn, n = [], 0
     for ln in mn:
         if ln.lstrip().startswith(":"):
@@ -224,8 +232,6 @@ def _fanuc(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list
             continue
         n += 1
         text = ln.strip()
-        if text.endswith("; ! home"):
-            text = text[: -len(" ! home")]
         motion = text[:2] in ("J ", "L ", "C ")
         out_mn.append(f"{n:4d}:{'' if motion else '  '}{text}")
     prog = re.sub(r"[^A-Z0-9_]", "_", name.upper())[:36] or "JOB"
@@ -233,6 +239,11 @@ def _fanuc(plan: JobPlan, parts: list[list[tuple[str, str]]], name: str) -> list
     head = [f"LINE_COUNT\t= {n};" if h.startswith("LINE_COUNT") else h for h in head]
     head = [f'COMMENT\t\t= "cadpath {prog}";' if h.startswith("COMMENT") else h for h in head]
     return [(f"{prog.lower()}.ls", "\n".join([*head, "/MN", *out_mn, "/POS", *pos, "/END"]) + "\n")]
+
+
+#: How each language joins its paths' programs into one (a format without one is not offered here).
+JOINS = {"urscript": _urscript, "rapid": _rapid, "krl": _krl, "fanuc": _fanuc}
+PROGRAM_FORMATS = tuple(JOINS)
 
 
 def write_program(
@@ -258,8 +269,8 @@ def write_program(
         raise JobError("a linking move is blocked: " + "; ".join(plan.blocked))
     if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,23}", name):
         raise JobError(f"the program's name must be a letter then letters, digits or _ (24 at most), got {name!r}")
-    parts = _part_files(plan, fmt, speed, accel, blend, approach, arcs)
-    return {"urscript": _urscript, "rapid": _rapid, "krl": _krl, "fanuc": _fanuc}[fmt](plan, parts, name)
+    parts, joint_speed = _part_files(plan, fmt, speed, accel, blend, approach, arcs)
+    return JOINS[fmt](plan, parts, name, joint_speed)
 
 
-__all__ = ["PROGRAM_FORMATS", "write_program"]
+__all__ = ["JOINS", "PROGRAM_FORMATS", "write_program"]

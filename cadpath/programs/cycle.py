@@ -82,17 +82,14 @@ def _runs(program: Program) -> list[tuple[str, list[int]]]:
     return out
 
 
-def _even(points: FloatArray, owner: FloatArray, step: float) -> tuple[FloatArray, FloatArray]:
+def _even(points: FloatArray, step: float) -> FloatArray:
     """The trajectory resampled at even arc-length steps of at most ``step`` (its blend joins leave
     points a few nanometres apart, which a spline through the joints would turn into spikes)."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
     if s[-1] <= 0:
-        return points[:1], owner[:1]
+        return points[:1]
     even = np.linspace(0.0, s[-1], max(2, int(np.ceil(s[-1] / step)) + 1))
-    out = np.column_stack([np.interp(even, s, points[:, k]) for k in range(3)])
-    at = np.minimum(np.searchsorted(s, even, side="right") - 1, len(owner) - 1)
-    return out, owner[at]
+    return np.column_stack([np.interp(even, s, points[:, k]) for k in range(3)])
 
 
 def _oriented(points: FloatArray, ends: list[FloatArray]) -> FloatArray:
@@ -213,7 +210,7 @@ def program_time(
         start = ProgramMove("joint", 0, pose=pose)
         sub = Program(program.language, program.name, (start, *(program.moves[i] for i in idx)))
         traj = trajectory(sub, step=step)
-        points, _ = _even(traj.points, traj.move, step)
+        points = _even(traj.points, step)
         lines = f"lines {program.moves[idx[0]].line}-{program.moves[idx[-1]].line}"
         speeds = {program.moves[i].speed or default_speed for i in idx}
         speed = min(speeds)

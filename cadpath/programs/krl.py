@@ -19,7 +19,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
 from cadpath.errors import ProgramError
-from cadpath.programs.moves import Program, ProgramMove, Unsupported, finite
+from cadpath.programs.moves import NOT_A_NUMBER, Program, ProgramMove, Unsupported, finite
 
 _VALUES = r"""
 ?value: struct | NUMBER -> number | "-" value -> neg | ENUM -> enum | STRING -> string | NAME -> name
@@ -133,7 +133,6 @@ _SET = re.compile(
     r"([ \t]*)(\$APO\.CDIS|\$VEL\.CP)[ \t]*=[ \t]*(-?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)[ \t]*(?:;.*)?$",
     re.IGNORECASE,
 )
-_NOT_A_NUMBER = re.compile(r"[^0-9eE.,\- \t]")  # float() takes "inf", "+5", "1_0"; the grammar does not
 _KEYWORDS = frozenset(
     [
         "END",
@@ -203,7 +202,7 @@ def _bulk_dat(dat: str) -> tuple[str, dict[str, _Known]] | None:
     xyzabc = ",".join(",".join(r[:6]) for r in rows)
     st = [r for r in rows if r[6] is not None]
     extra = "".join(r[8] for r in rows)
-    if _NOT_A_NUMBER.search(xyzabc) or _NOT_A_NUMBER.search(re.sub(r"(?i)E[1-6][ \t]", "", extra)):
+    if NOT_A_NUMBER.search(xyzabc) or NOT_A_NUMBER.search(re.sub(r"(?i)E[1-6][ \t]", "", extra)):
         return None
     from scipy.spatial.transform import Rotation
 

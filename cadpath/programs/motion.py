@@ -179,13 +179,4 @@ def per_move(traj: Trajectory, dist: FloatArray, n_moves: int) -> FloatArray:
     return out
 
 
-def executed_time(program: Program, traj: Trajectory, default_speed: float = 0.25) -> float:
-    """The time [s] of the blended trajectory at each move's programmed speed (the moves' own
-    speed; ``default_speed`` where a move has none), acceleration phases left out."""
-    seg = np.linalg.norm(np.diff(traj.points, axis=0), axis=1)
-    owner = traj.move[1:].astype(int)
-    speeds = np.array([program.moves[i].speed or default_speed for i in owner])
-    return float(np.sum(seg / speeds))
-
-
-__all__ = ["Trajectory", "blend_distance", "deviation", "executed_time", "per_move", "trajectory"]
+__all__ = ["Trajectory", "blend_distance", "deviation", "per_move", "trajectory"]

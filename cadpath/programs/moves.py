@@ -6,11 +6,16 @@ joints are the controller's, radians. Each move keeps the file line it came from
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cadpath.checks import FloatArray
+
+#: A character no number of the grammars holds: a bulk pass that finds one leaves the line to the
+#: grammar (``float()`` takes "inf", "+5" and "1_0", which the grammars refuse).
+NOT_A_NUMBER = re.compile(r"[^0-9eE.,\- \t]")
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,4 +102,4 @@ def finite(program: Program) -> Program:
     return program
 
 
-__all__ = ["Program", "ProgramMove", "Unsupported", "finite"]
+__all__ = ["NOT_A_NUMBER", "Program", "ProgramMove", "Unsupported", "finite"]

@@ -20,7 +20,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
 from cadpath.errors import ProgramError
-from cadpath.programs.moves import Program, ProgramMove, Unsupported, finite
+from cadpath.programs.moves import NOT_A_NUMBER, Program, ProgramMove, Unsupported, finite
 
 GRAMMAR = r"""
 start: _MODULE NAME modattr? item* _ENDMODULE
@@ -280,7 +280,6 @@ _ROBTARGET = re.compile(
     r"[ \t]*(?:!.*)?$",
     re.IGNORECASE,
 )
-_NOT_A_NUMBER = re.compile(r"[^0-9eE.,\- \t]")  # float() takes "inf", "+5", "1_0"; the grammar does not
 _MOVE = re.compile(
     rf"([ \t]*)(MoveL|MoveJ)[ \t]+({_W})[ \t]*,[ \t]*()({_W})[ \t]*,[ \t]*({_W})[ \t]*,[ \t]*({_W})"
     rf"[ \t]*(?:\\[ \t]*WObj[ \t]*:=[ \t]*({_W}))?[ \t]*;[ \t]*(?:!.*)?$",
@@ -335,7 +334,7 @@ def _bulk(text: str) -> tuple[str, dict[str, tuple[str, Any]], dict[str, list]] 
         shapes = all(r[0].count(",") == 2 and r[1].count(",") == 3 and r[2].count(",") == 3 for r in rows) and all(
             r[3].count(",") == 5 for r in rows
         )
-        if not shapes or _NOT_A_NUMBER.search(trans + quat + conf + extax):
+        if not shapes or NOT_A_NUMBER.search(trans + quat + conf + extax):
             return None
         from scipy.spatial.transform import Rotation
 

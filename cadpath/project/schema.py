@@ -220,6 +220,14 @@ class PathDoc(_Model):
                 )
         return keys
 
+    def reversed(self, length: float) -> PathDoc:
+        """The path run the other way: segments in reverse order, each from its end to its start (a
+        tool rotation keeps its angles at the same places); ``length``: the path's [m]."""
+        rotation = [[length - s, a] for s, a in self.tool_rotation[::-1]] if self.tool_rotation else self.tool_rotation
+        return self.model_copy(
+            update={"segments": [seg.reversed() for seg in self.segments[::-1]], "tool_rotation": rotation}
+        )
+
 
 class ProgramItemDoc(_Model):
     """One path of the station's program."""

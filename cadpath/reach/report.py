@@ -76,6 +76,19 @@ class ReachReport:
     def __len__(self) -> int:
         return len(self.ok)
 
+    def part(self, start: int, stop: int) -> ReachReport:
+        """The report of targets ``start:stop`` (a path's part of the report of its approach, path
+        and retract, say): every per-target array cut; the joint step into ``start`` is kept."""
+        from dataclasses import fields, replace
+
+        n = len(self)
+        cut = {
+            f.name: getattr(self, f.name)[start:stop]
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray) and len(getattr(self, f.name)) == n
+        }
+        return replace(self, **cut)
+
     @property
     def fraction(self) -> float:
         """Fraction of targets that are ok, in [0, 1] (1.0 for an empty path)."""
