@@ -97,26 +97,26 @@ def test_the_demo_in_one_urscript_program_reads_back_to_its_paths_in_order(demo)
 
 
 @pytest.mark.parametrize("fmt", ["rapid", "krl", "fanuc"])
-def test_every_vendor_writes_the_whole_program_and_it_reads_back(fmt):
+def test_every_vendor_writes_the_whole_program_and_every_pose_lands_on_its_target(fmt):
     from cadpath.project import Project
 
     project = Project.open(ROOT / "assets" / "demo" / VARIANT[fmt])
     robot = project.robot()
     plan = plan_job(project, home=robot.from_controller(np.radians(robot.spec.home_deg)))
-    files = write_program(plan, fmt)
-    texts = [t for _, t in files]
-    prog = read_text(texts[0], fmt, texts[1] if len(texts) > 1 else "")
+    texts = [t for _, t in write_program(plan, fmt, arcs="linear")]
+    prog = read_text(texts[0], fmt, texts[1] if len(texts) > 1 else "")  # the reader, not the writer's code
     assert not prog.unsupported, prog.describe_unsupported()
-    want = np.linalg.inv(controller_in_world(project)) @ np.concatenate(
-        [project.targets("seam").poses, project.targets("plate_edge").poses]
-    )
-    positions = np.stack([m.pose[:3, 3] for m in prog.moves if m.pose is not None])
-    k = 0
-    for p in want[:, :3, 3]:  # every target in order (arcs as circular moves end on their targets or between)
-        near = np.flatnonzero(np.linalg.norm(positions[k:] - p, axis=1) < 2e-6)
-        if len(near):
-            k += int(near[0])
-    assert k > len(positions) // 2  # it walked through both paths
+    # every linear move, as the controller composes it (work object / $BASE / UFRAME), is the CAD
+    # target in the controller's frame (the test's own composition), both paths in order
+    to_ctrl = np.linalg.inv(controller_in_world(project))
+    want = []
+    for name in ("seam", "plate_edge"):
+        poses = to_ctrl @ project.targets(name).poses
+        retract = poses[-1].copy()
+        retract[:3, 3] -= 0.02 * retract[:3, 2]
+        want += [*poses[:, :3, 3], retract[:3, 3]]
+    got = np.stack([m.pose[:3, 3] for m in prog.moves if m.kind == "linear"])
+    np.testing.assert_allclose(got, np.stack(want), atol=2e-9)
     joint_moves = [m for m in prog.moves if m.kind == "joint"]
     assert len(joint_moves) == 4  # home, the two approach points, home
 
