@@ -60,11 +60,19 @@ def _as_poses(value: Any, name: str) -> tuple[FloatArray, bool]:
     return (poses[None] if single else poses), single
 
 
+def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
+    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
+
+
 def check_rigid(poses: FloatArray, name: str) -> None:
     """Refuse a matrix that is not a rigid motion (scaled, sheared, mirrored, or a bad last row)."""
-    rot = poses[:, :3, :3]
-    ortho = np.max(np.abs(np.einsum("nji,njk->nik", rot, rot) - np.eye(3)), axis=(1, 2), initial=0.0)
-    det = np.linalg.det(rot) if len(rot) else np.ones(0)
+    # the columns' dot products (R^T R is symmetric: six of them) and det R = c0 . (c1 x c2), as
+    # plain array arithmetic: a batched einsum and det cost three times as much
+    c0, c1, c2 = poses[:, :3, 0], poses[:, :3, 1], poses[:, :3, 2]
+    ortho = np.zeros(len(poses))
+    for a, b, unit in ((c0, c0, 1.0), (c1, c1, 1.0), (c2, c2, 1.0), (c0, c1, 0.0), (c0, c2, 0.0), (c1, c2, 0.0)):
+        np.maximum(ortho, np.abs(_dot(a, b) - unit), out=ortho)
+    det = _dot(c0, np.cross(c1, c2))
     bottom = np.max(np.abs(poses[:, 3] - [0.0, 0.0, 0.0, 1.0]), axis=1, initial=0.0)
     bad = np.flatnonzero((ortho > 1e-6) | (det < 0.0) | (bottom > 1e-12))
     if bad.size:

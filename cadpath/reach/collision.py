@@ -30,6 +30,9 @@ TOOL_NAME = "tool"
 TIP_NAME = "tool tip"
 #: Radius of the capsule standing for the tool tip [m].
 TIP_RADIUS = 0.001
+#: A geometry this close to the last joint's axis [m] (and this parallel to it) turns round it
+#: without moving: its collisions are the earlier joints' (see :attr:`CollisionChecker.arm_pairs`).
+ROUND_TOLERANCE = 1e-9
 
 
 def _link_of(geom_name: str) -> str:
@@ -119,6 +122,7 @@ class CollisionChecker:
         self.model_data = robot.model.createData()
         self.pool = pin.GeometryPool(robot.model, geom, 2)
         self._prepare_broad_phase(base_inv)
+        self._tip_on_axis = self._tip is not None and self._tip_round()
 
     # -- broad phase -------------------------------------------------------------------------
 
@@ -151,6 +155,8 @@ class CollisionChecker:
             self._spheres[i] = (int(g.parentJoint), centres, np.full(k, float(np.linalg.norm(piece)) / 2))
         self._pairs = [(p.first, p.second) for p in self.geometry.collisionPairs]
         self._never = np.array([self._cannot_touch(a, b) for a, b in self._pairs], dtype=bool)
+        turning = {i for i, g in enumerate(objs) if not g.name.startswith("cell:") and not self._round_last(g)}
+        self._arm_pair = np.array([a not in turning and b not in turning for a, b in self._pairs], dtype=bool)
         self._tested = {
             g for k, pair in enumerate(self._pairs) if not self._never[k] for g in pair if g not in self._part_box
         }
@@ -162,6 +168,48 @@ class CollisionChecker:
         else:
             self._leaves = (np.zeros((0, 3)), np.zeros((0, 3)))
             self._leaf_starts = np.zeros(0, dtype=np.int64)
+
+    def _on_last_axis(self, joint: int, placement: FloatArray) -> bool:
+        """Whether a frame (4, 4) on ``joint`` lies on the last joint's axis with its z along it."""
+        model = self.robot.model
+        if joint != model.njoints - 1:
+            return False
+        axis = np.eye(3)[self.robot.chain.axes[-1]]
+        z, origin = placement[:3, 2], placement[:3, 3]
+        return bool(
+            np.linalg.norm(np.cross(z, axis)) < ROUND_TOLERANCE
+            and np.linalg.norm(np.cross(origin, axis)) < ROUND_TOLERANCE
+        )
+
+    def _round_last(self, g: Any) -> bool:
+        """Whether a robot geometry does not move with the last joint: it is on an earlier one, or
+        it is a cylinder, capsule or sphere on the last joint's axis (turning about it leaves it)."""
+        if g.parentJoint != self.robot.model.njoints - 1:
+            return True
+        if isinstance(g.geometry, coal.Sphere):
+            axis = np.eye(3)[self.robot.chain.axes[-1]]
+            return bool(np.linalg.norm(np.cross(g.placement.translation, axis)) < ROUND_TOLERANCE)
+        if isinstance(g.geometry, coal.Cylinder | coal.Capsule):
+            return self._on_last_axis(g.parentJoint, g.placement.homogeneous)
+        return False
+
+    def _tip_round(self) -> bool:
+        """Whether the tool tip's segment lies on the last joint's axis (the flange-to-TCP line is it)."""
+        flange = self.robot.model.frames[self.robot.flange_id]
+        place = flange.placement.homogeneous.copy()
+        offset = self.robot.tcp[:3, 3]
+        z = place[:3, :3] @ (offset / max(float(np.linalg.norm(offset)), 1e-12))
+        line = np.eye(4)
+        line[:3, 3] = place[:3, 3]
+        line[:3, 2] = z
+        return self._on_last_axis(flange.parentJoint, line)
+
+    @property
+    def arm_pairs(self) -> NDArray[np.bool_]:
+        """Which checked pairs do not move with the last joint (per :attr:`pair_names`): their
+        verdict is a function of the joints before it, shared by every configuration that differs
+        only in the last joint (a tool turned about its own axis, when the TCP is on that axis)."""
+        return self._arm_pair.copy()
 
     def _cannot_touch(self, a: int, b: int) -> bool:
         """Whether two robot geometries are kept apart by the kinematics alone.
@@ -321,15 +369,19 @@ class CollisionChecker:
         objs = self.geometry.geometryObjects
         return [(objs[p.first].name, objs[p.second].name) for p in self.geometry.collisionPairs]
 
-    def colliding(self, q: FloatArray) -> NDArray[np.bool_]:
+    def colliding(self, q: FloatArray, *, arm_only: bool = False) -> NDArray[np.bool_]:
         """Which configurations ``q`` (M, 6) [rad] collide, shape (M,).
 
         A broad phase first: pairs whose bounding spheres (robot) and boxes (parts) are apart in
         every configuration of the batch are not tested; the tool tip is tested by ray casting.
+        ``arm_only``: test only the :attr:`arm_pairs` (and the tool tip when it lies on the last
+        joint's axis): what every configuration that differs from ``q`` in the last joint alone shares.
         """
         if len(q) == 0:
             return np.zeros(0, dtype=bool)
         active = self._active_pairs(q) if self.broad_phase else np.ones((len(q), len(self._pairs)), bool)
+        if arm_only:
+            active &= self._arm_pair
         out = np.zeros(len(q), dtype=bool)
         # group the configurations by their set of pairs, a row of bits as one opaque key
         packed = np.ascontiguousarray(np.packbits(active, axis=1))
@@ -348,8 +400,9 @@ class CollisionChecker:
                         data.deactivateCollisionPair(k)
             res = pin.computeCollisionsInParallel(2, self.pool, np.asfortranarray(q[rows].T), True)
             out[rows] |= np.asarray(res, dtype=bool)
-        for hit, _ in self._tip_hits(q):
-            out |= hit
+        if not arm_only or self._tip_on_axis:
+            for hit, _ in self._tip_hits(q):
+                out |= hit
         return out
 
     def touches(self, q: FloatArray) -> bool:

@@ -72,7 +72,9 @@ class Kinematics(Protocol):
 def singularity_ratios(kinematics: Any, q: FloatArray, options: Any) -> FloatArray:
     """Each measure over its threshold in ``options`` (a :class:`~cadpath.reach.ReachOptions`),
     shape (3, ...): below 1 counts as singular."""
-    m = kinematics.singularity_measures(q)
+    # joint-major in memory (a view of the same shape): every measure reads whole joints, and
+    # strided columns cost it more than twice the time
+    m = kinematics.singularity_measures(np.moveaxis(np.ascontiguousarray(np.moveaxis(q, -1, 0)), 0, -1))
     limits = np.array([options.wrist_singular, options.elbow_singular, options.shoulder_singular])
     return np.abs(m) / limits.reshape((3,) + (1,) * (m.ndim - 1))
 
