@@ -2,7 +2,8 @@
 same search with every failing target explained (the earlier code: the verdicts are the same), and
 a plain ur-analytic-ik loop over the same bases (every target's IK, one pose at a time), in one run.
 
-Run: ``python benchmarks/bench_base.py``. Goal (issue 29): faster than the plain ur-analytic-ik loop.
+Run: ``python benchmarks/bench_base.py``. Also the earlier scoring, one placement at a time (a robot
+placed and its IK solved per placement), with the check that both choose the same base. Goal (issue 29): faster than the plain ur-analytic-ik loop.
 """
 
 from __future__ import annotations
@@ -34,6 +35,24 @@ def main() -> None:
     t = time.perf_counter()
     ours = placement.optimize_base(robot, paths, **kw)
     t_ours = time.perf_counter() - t
+
+    # the earlier grid scoring: one placement at a time, a robot placed (and its IK solved) for each
+    z = float(robot.base[2, 3])
+    t = time.perf_counter()
+    one_by_one = placement.optimize_base(
+        robot,
+        paths,
+        **kw,
+        score_many=lambda where: [placement.placement_score(robot, paths, x, y, z, w) for x, y, w in where],
+    )
+    t_one = time.perf_counter() - t
+    same = (one_by_one.x, one_by_one.y, one_by_one.yaw_deg, one_by_one.fraction) == (
+        ours.x,
+        ours.y,
+        ours.yaw_deg,
+        ours.fraction,
+    )
+    same = same and np.array_equal(one_by_one.heat, ours.heat)
 
     from cadpath.reach.check import check_reachability
 
@@ -69,6 +88,10 @@ def main() -> None:
     peer_n = len(xs) * len(ys) * len(yaws)
     print(
         f"ours      {t_ours:7.2f} s  {ours.evaluated} placements, best {ours.fraction:.1%} at x {ours.x:.3f} y {ours.y:.3f}"
+    )
+    print(
+        f"one by one{t_one:7.2f} s  the earlier scoring, a placement at a time ({t_one / t_ours:.2f}x ours); "
+        f"the same base and heat map: {same}"
     )
     print(
         f"explained {t_before:7.2f} s  the same search explaining every failing target ({t_before / t_ours:.2f}x ours)"

@@ -141,3 +141,42 @@ def test_a_tool_off_the_last_axis_is_not_shared():
     names = dict(zip(checker.pair_names, checker.arm_pairs, strict=True))
     assert not names[("tool", "cell:plate")] and names[("upper_arm_link_0", "cell:table")]
     assert not checker._tip_on_axis
+
+
+@pytest.fixture(scope="module")
+def demo_paths():
+    project = Project.open(DEMO)
+    return project.robot(), [project.targets(n) for n in ("seam", "plate_edge")]
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-0.5, 0.3), st.floats(-0.4, 0.4), st.floats(-180.0, 180.0)), min_size=1, max_size=70)
+)
+def test_placements_scored_in_one_batch_score_as_one_at_a_time(demo_paths, where):
+    """The batched IK over many bases gives every placement the verdicts (and so the score) the
+    robot placed there gives, to the bit; more than one batch when there are more than 64."""
+    from cadpath.optimize import placement
+
+    robot, paths = demo_paths
+    z = float(robot.base[2, 3])
+    batched = placement.placement_scores(robot, paths, z, where)
+    assert batched == [placement.placement_score(robot, paths, x, y, z, w) for x, y, w in where]
+
+
+def test_the_ik_from_many_bases_is_each_placed_robots_ik(demo_paths):
+    from dataclasses import replace
+
+    from cadpath.optimize.placement import _pose
+
+    robot, paths = demo_paths
+    poses = paths[0].poses
+    bases = np.array(
+        [_pose(x, y, 0.0, np.radians(w)) for x, y, w in [(-0.2, 0.1, 30), (0.1, -0.2, -120), (0.0, 0.0, 0)] * 5]
+    )
+    sol = robot.solve_ik_from_bases(bases, poses)  # 15 x 73 poses: solved in parallel blocks
+    for p, base in enumerate(bases):
+        own = replace(robot, base=base).solve_ik(poses)
+        part = slice(p * len(poses), (p + 1) * len(poses))
+        assert np.array_equal(sol.q[part], own.q) and np.array_equal(sol.valid[part], own.valid)
+    assert sol.valid.any() and not sol.valid.all()

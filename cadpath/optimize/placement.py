@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -76,17 +77,46 @@ def placement_score(
     from dataclasses import replace as _replace
 
     placed = _replace(robot, base=_pose(x, y, z, np.radians(yaw_deg)))
-    reps = [check_reachability(placed, t, collisions=False, explain=False) for t in paths]  # counts only
+    return _score(placed, paths, [None] * len(paths))
+
+
+def _score(robot: Any, paths: Sequence[Targets], solutions: Sequence[Any]) -> tuple[float, float]:
+    reps = [
+        check_reachability(robot, t, collisions=False, explain=False, solution=sol)  # counts only
+        for t, sol in zip(paths, solutions, strict=True)
+    ]
     total = sum(len(t) for t in paths)
     margin = min((float(np.min(r.singularity_ratio)) for r in reps if len(r)), default=0.0)
     return sum(int(r.ok.sum()) for r in reps) / max(total, 1), min(margin, 10.0)
 
 
+#: Placements whose IK is solved in one batch (bounds its memory: some 400 bytes a target each).
+PLACEMENT_BATCH = 64
+
+
 def placement_scores(
     robot: Any, paths: Sequence[Targets], z: float, where: Sequence[tuple[float, float, float]]
 ) -> list[tuple[float, float]]:
-    """:func:`placement_score` of each ``(x, y, yaw_deg)`` (a chunk of the grid, for one task)."""
-    return [placement_score(robot, paths, x, y, z, yaw) for x, y, yaw in where]
+    """:func:`placement_score` of each ``(x, y, yaw_deg)`` (the grid, or a chunk of it for one task),
+    the IK of :data:`PLACEMENT_BATCH` placements' targets solved in one batch
+    (:meth:`~cadpath.robot.Robot.solve_ik_from_bases`)."""
+    from cadpath.robot import IKSolution
+
+    poses = np.concatenate([t.poses for t in paths]) if paths else np.zeros((0, 4, 4))
+    edges = np.cumsum([0] + [len(t) for t in paths])
+    out = []
+    for first in range(0, len(where), PLACEMENT_BATCH):
+        chunk = where[first : first + PLACEMENT_BATCH]
+        bases = np.array([_pose(x, y, z, np.radians(yaw)) for x, y, yaw in chunk])
+        sol = robot.solve_ik_from_bases(bases, poses)
+        for p in range(len(chunk)):
+            at = p * len(poses)
+            parts = [
+                IKSolution(sol.q[at + a : at + b], sol.solved[at + a : at + b], sol.in_limits[at + a : at + b])
+                for a, b in itertools.pairwise(edges)
+            ]
+            out.append(_score(robot, paths, parts))
+    return out
 
 
 def optimize_base(
@@ -173,8 +203,13 @@ def optimize_base(
         count += len(where)
         if progress is not None:
             progress(min(1.0, count / planned))
-    else:
-        scores = [score(*w) for w in where]
+    else:  # a batch of placements' IK at a time, the progress (and a cancel) between batches
+        scores = []
+        for first in range(0, len(where), PLACEMENT_BATCH):
+            scores.extend(placement_scores(robot, paths, height, where[first : first + PLACEMENT_BATCH]))
+            count += len(where[first : first + PLACEMENT_BATCH])
+            if progress is not None:
+                progress(min(1.0, count / planned))
     for k in range(0, len(where), len(yaws)):
         here = [(scores[j], *where[j]) for j in range(k, k + len(yaws))]
         cands.extend(here)

@@ -66,13 +66,24 @@ def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
 
 def check_rigid(poses: FloatArray, name: str) -> None:
     """Refuse a matrix that is not a rigid motion (scaled, sheared, mirrored, or a bad last row)."""
-    # the columns' dot products (R^T R is symmetric: six of them) and det R = c0 . (c1 x c2), as
-    # plain array arithmetic: a batched einsum and det cost three times as much
-    c0, c1, c2 = poses[:, :3, 0], poses[:, :3, 1], poses[:, :3, 2]
-    ortho = np.zeros(len(poses))
-    for a, b, unit in ((c0, c0, 1.0), (c1, c1, 1.0), (c2, c2, 1.0), (c0, c1, 0.0), (c0, c2, 0.0), (c1, c2, 0.0)):
-        np.maximum(ortho, np.abs(_dot(a, b) - unit), out=ortho)
-    det = _dot(c0, np.cross(c1, c2))
+    if len(poses) > 2048:
+        # many poses: the columns' dot products (R^T R is symmetric: six of them) and
+        # det R = c0 . (c1 x c2) as plain array arithmetic, a third of a batched einsum and det
+        c0, c1, c2 = poses[:, :3, 0], poses[:, :3, 1], poses[:, :3, 2]
+        ortho = np.zeros(len(poses))
+        for a, b, unit in ((c0, c0, 1.0), (c1, c1, 1.0), (c2, c2, 1.0), (c0, c1, 0.0), (c0, c2, 0.0), (c1, c2, 0.0)):
+            np.maximum(ortho, np.abs(_dot(a, b) - unit), out=ortho)
+        det = _dot(c0, np.cross(c1, c2))
+    else:  # a few: fewer, larger operations
+        rot = poses[:, :3, :3]
+        gram = np.matmul(np.swapaxes(rot, 1, 2), rot) - np.eye(3)
+        ortho = np.abs(gram, out=gram).max(axis=(1, 2), initial=0.0)
+        a, b, c = rot[:, 0], rot[:, 1], rot[:, 2]
+        det = (
+            a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
+            - a[:, 1] * (b[:, 0] * c[:, 2] - b[:, 2] * c[:, 0])
+            + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])
+        )
     bottom = np.max(np.abs(poses[:, 3] - [0.0, 0.0, 0.0, 1.0]), axis=1, initial=0.0)
     bad = np.flatnonzero((ortho > 1e-6) | (det < 0.0) | (bottom > 1e-12))
     if bad.size:

@@ -16,7 +16,7 @@ from cadpath.path.poses import check_poses
 from cadpath.path.targets import Targets
 from cadpath.reach.collision import CollisionChecker
 from cadpath.reach.report import ReachOptions, ReachReport
-from cadpath.robot.robot import Robot
+from cadpath.robot.robot import IKSolution, Robot
 from cadpath.robot.structure import SINGULARITIES, branch_signs, wrap
 
 _TWO_PI = 2.0 * np.pi
@@ -153,6 +153,7 @@ def check_reachability(
     options: ReachOptions | None = None,
     branches: Any = None,
     explain: bool = True,
+    solution: IKSolution | None = None,
 ) -> ReachReport:
     """Check that a robot can follow a path's targets, target by target, with reasons.
 
@@ -174,6 +175,9 @@ def check_reachability(
             choice; -1 leaves a target's choice free. None: chosen here.
         explain: say why each unreachable target is out of reach (``detail``); a search that
             only counts (base placement) leaves it out: the verdicts are the same.
+        solution: the targets' IK when already solved without a hint, e.g. one part of
+            :meth:`~cadpath.robot.Robot.solve_ik_from_bases` (a search over placements); the
+            rest of the check uses only the robot's joints, limits and singularities.
 
     Returns:
         :class:`~cadpath.reach.report.ReachReport`. Unreachable targets are results, not errors.
@@ -183,7 +187,15 @@ def check_reachability(
     refuse_over("targets to check", len(poses), MAX_CHECK_TARGETS, "check the path in parts, or with a larger step")
     start = None if q_start is None else as_array(q_start, "q_start", (6,))
     mask = allowed_branches(config)
-    sol = robot.solve_ik(poses, q6_hint=None if start is None else float(start[5]))
+    if solution is not None:
+        if len(solution.q) != len(poses) or start is not None:
+            raise GeometryError(
+                f"a given IK solution must hold the {len(poses)} targets' branches and be used without "
+                f"q_start, got {len(solution.q)} targets"
+            )
+        sol = solution
+    else:
+        sol = robot.solve_ik(poses, q6_hint=None if start is None else float(start[5]))
     valid = sol.valid & mask
     if branches is not None:
         chosen = np.asarray(branches)

@@ -188,11 +188,44 @@ class Robot:
         list(_executor().map(solve, range(0, n, block)))
         return IKSolution(q, solved, in_limits)
 
+    def solve_ik_from_bases(self, bases: FloatArray, T_world_tool: Any) -> IKSolution:
+        """The IK of the same tool poses from several base placements, in one batch: shape
+        (B * N, ...), placement by placement. Each placement's part is what the robot placed there
+        gives (``replace(robot, base=b).solve_ik(poses)``: the same arithmetic), except that a
+        wrist-singular pose may take its free joint from the previous placement's last pose.
+
+        Args:
+            bases: ``T_world_base`` of each placement, shape (B, 4, 4).
+            T_world_tool: tool poses, shape (N, 4, 4).
+        """
+        poses = check_poses(T_world_tool, "T_world_tool")
+        bases = check_poses(bases, "bases")
+        tcp_inv = invert_pose(self.tcp)
+        flange = np.concatenate([invert_pose(b) @ poses @ tcp_inv for b in bases]) if len(bases) else poses[:0]
+        n = len(flange)
+        if n <= _MIN_CHUNK:
+            return self._solve_flange(flange, "batch")
+        q = np.empty((n, 8, 6))
+        solved = np.empty((n, 8), dtype=bool)
+        in_limits = np.empty((n, 8), dtype=bool)
+        block = max(_MIN_CHUNK, min(_IK_BLOCK, -(-n // (2 * _WORKERS))))
+
+        def solve(a: int) -> None:
+            b = min(n, a + block)
+            part = self._solve_flange(flange[a:b], "batch")
+            q[a:b], solved[a:b], in_limits[a:b] = part.q, part.solved, part.in_limits
+
+        list(_executor().map(solve, range(0, n, block)))
+        return IKSolution(q, solved, in_limits)
+
     def _solve_ik(self, poses: FloatArray, verify: str, q6_hint: float | None = None) -> IKSolution:
-        flange = self.tool_to_flange_in_base(poses)
+        return self._solve_flange(self.tool_to_flange_in_base(poses), verify, q6_hint)
+
+    def _solve_flange(self, flange: FloatArray, verify: str, q6_hint: float | None = None) -> IKSolution:
+        """IK of flange poses ``T_base_flange`` (N, 4, 4)."""
         kin_pose = self._to_kinematics @ flange  # as flange_in_dh, reusing the flange poses for the check below
         qs, solved = self.kinematics.solve(kin_pose[:, :3, :3], kin_pose[:, :3, 3], q6_hint)  # (6, 8, N), (8, N)
-        n = len(poses)
+        n = len(flange)
         flat = qs.reshape(6, 8 * n)
         if verify == "batch":
             rot, pos = self.chain.forward(flat)  # (3, 3, 8N), (3, 8N)
