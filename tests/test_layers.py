@@ -25,7 +25,7 @@ LAYERS = [
     {"cad"},
     {"path"},
     {"budget", "isolation"},
-    {"checks", "errors", "limits", "options", "tolerances", "data", "assets"},
+    {"checks", "compiled", "errors", "limits", "options", "tolerances", "data", "assets"},
 ]
 
 

@@ -323,3 +323,29 @@ def test_the_slowdowns_cover_every_slow_target_with_its_real_minimum_and_limits(
         min(float(np.min(timing.grid_sd[inside])), float(np.min(timing.tcp_speed[d.first : d.last + 1])))
     )
     assert "down to" in d.describe(v) and "mm/s" in d.describe(v)
+
+
+@pytest.mark.parametrize("speed", [0.05, 0.3])
+def test_a_grid_thinner_than_the_targets_times_as_the_grid_of_every_target(speed, monkeypatch):
+    """5,000 targets 75 um apart: the grid keeps a target every half grid step and round the
+    junctions, yet the path time is the earlier grid's (every target a grid point) within 0.1 %,
+    and the rebuilt motion keeps the limits between its points."""
+    from pathlib import Path as FilePath
+
+    import cadpath.timing.plan as plan
+    from cadpath.project import Project
+
+    project = Project.open(FilePath(__file__).resolve().parents[1] / "assets" / "demo" / "project.json")
+    length = float(project.targets("seam").s[-1])
+    for seg in project.doc.paths[0].segments:
+        seg.step, seg.orientation = length / 5000, "slerp"
+    targets, robot = project.targets("seam"), project.robot()
+    report = check_reachability(robot, targets, collisions=False)
+    thin = plan_timing(robot, targets, speed=speed, accel=1.0, report=report)
+    monkeypatch.setattr(plan, "grid_keys", lambda s, segment, step: np.arange(len(s)))
+    every = plan_timing(robot, targets, speed=speed, accel=1.0, report=report)
+    assert len(thin.grid_s) < 0.5 * len(every.grid_s)
+    assert thin.duration == pytest.approx(every.duration, rel=1e-3)
+    v, a = _rebuilt_ratios(thin)
+    assert v <= 1.0 + 2e-4 and a <= 1.0 + 2e-4
+    np.testing.assert_allclose(thin.t, every.t, atol=2e-3 * every.duration)

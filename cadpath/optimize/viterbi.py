@@ -3,9 +3,9 @@
 A transition from target i - 1 to i moves the tool rotation by an allowed angle offset and keeps
 the wrist sign (a wrist flip turns joints 4 and 6 by about pi, always a jump). It costs the angle
 change plus the joint motion; a transition where any joint moves more than the jump limit is not
-allowed. The pass is sequential over the targets, so it is compiled (numba): weighed state by
-state it skips the states that are not allowed, where an array form pays some fifteen array
-calls per target whatever their size.
+allowed. The pass is sequential over the targets, so it is compiled (:mod:`cadpath.compiled`):
+weighed state by state it skips the states that are not allowed, where an array form pays some
+fifteen array calls per target whatever their size; the angles of a target run on every core.
 
 Costs are summed in the order of the array form it replaces (the angle change, then joints 1 to
 6) and ties go to the same candidate (the smallest angle offset, then the lowest branch of the
@@ -15,13 +15,13 @@ group), so the optimum is the same to the last bit; ``tests/earlier_search.py`` 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from cadpath.checks import FloatArray
+from cadpath.compiled import Compiled, prange
 from cadpath.errors import GeometryError
 
 _TWO_PI = 2.0 * np.pi
@@ -64,10 +64,9 @@ def viterbi(
     src_ok = np.ones_like(src, dtype=bool) if full_circle else (src >= 0) & (src < k)
     src = np.ascontiguousarray(src % k)
     angle_cost = w.angle * np.abs(offsets) * step  # (D,)
-    kernels = _compiled()
     ok = np.ascontiguousarray(valid)
     # each angle in [-pi, pi): the wrapped difference of two is then min(|a - b|, 2 pi - |a - b|)
-    qw, here = kernels.prepare(np.ascontiguousarray(q, dtype=np.float64), ok, np.ascontiguousarray(state_cost))
+    qw, here = _PREPARE(np.ascontiguousarray(q, dtype=np.float64), ok, np.ascontiguousarray(state_cost))
     total = here[0].copy()  # (K, 8)
     back_a = np.zeros((n, k, 8), dtype=np.int64)
     back_b = np.zeros((n, k, 8), dtype=np.int64)
@@ -75,7 +74,7 @@ def viterbi(
         if progress is not None and start > 1:
             progress(start / n)
         stop = min(n, start + _CHUNK)
-        dead = kernels.step(
+        dead = _STEP(
             qw, ok, here, src, src_ok, angle_cost, float(w.joint), float(jump), total, back_a, back_b, start, stop
         )
         if dead >= 0:
@@ -92,29 +91,6 @@ def viterbi(
     return path, cost, n - 1
 
 
-@dataclass(frozen=True)
-class _Kernels:
-    prepare: Callable[..., tuple[FloatArray, FloatArray]]
-    step: Callable[..., int]
-
-
-_COMPILED: _Kernels | None = None
-
-
-def _compiled() -> _Kernels:
-    """:func:`_prepare` and :func:`_pass` compiled on first use (numba keeps the machine code beside
-    the module, so a later process loads it in a fraction of a second; importing numba costs a
-    quarter of one). Both spread their loops over the cores."""
-    global _COMPILED, _prange
-    if _COMPILED is None:
-        import numba
-
-        _prange = numba.prange  # type: ignore[assignment]  # resolved when the kernels compile
-        jit = numba.njit(cache=True, nogil=True, parallel=True)
-        _COMPILED = _Kernels(jit(_prepare), jit(_pass))
-    return _COMPILED
-
-
 def _prepare(q: FloatArray, ok: NDArray[np.bool_], state_cost: FloatArray) -> tuple[FloatArray, FloatArray]:
     """The allowed states' joints wrapped into [-pi, pi) (as ``(q + pi) % 2 pi - pi``; the others
     0), and each state's cost (infinite where not allowed)."""
@@ -122,7 +98,7 @@ def _prepare(q: FloatArray, ok: NDArray[np.bool_], state_cost: FloatArray) -> tu
     qw = np.zeros(q.shape)
     here = np.empty(ok.shape)
     two_pi = 2.0 * np.pi
-    for i in _prange(n):
+    for i in prange(n):
         for a in range(k):
             for b in range(8):
                 if ok[i, a, b]:
@@ -141,11 +117,6 @@ def _prepare(q: FloatArray, ok: NDArray[np.bool_], state_cost: FloatArray) -> tu
                 else:
                     here[i, a, b] = np.inf
     return qw, here
-
-
-def _prange(n: int) -> range:
-    """``numba.prange`` once the kernels are compiled (before, a plain range)."""
-    return range(n)
 
 
 def _pass(
@@ -180,7 +151,7 @@ def _pass(
                 break
         if not alive:
             return i
-        for a in _prange(k):
+        for a in prange(k):
             for g in range(2):
                 for t_local in range(4):
                     bt = WRIST_GROUPS[g, t_local]
@@ -216,3 +187,7 @@ def _pass(
                     back_b[i, a, bt] = best_b
         total[:, :] = new
     return -1
+
+
+_PREPARE = Compiled(_prepare, parallel=True)
+_STEP = Compiled(_pass, parallel=True)

@@ -22,6 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, _show, as_array, to_float_array
+from cadpath.compiled import Compiled, prange
 from cadpath.errors import GeometryError
 
 _SMALL_ANGLE = 1e-6
@@ -135,6 +136,13 @@ def poses_from(positions: FloatArray, quaternions: FloatArray, out: FloatArray |
     """
     n = len(positions)
     poses = np.empty((n, 4, 4)) if out is None else out
+    if n >= COMPILED_FROM and poses.flags.c_contiguous:
+        _POSES(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(quaternions, dtype=np.float64),
+            poses,
+        )
+        return poses
     block = np.empty((min(n, _CHUNK), 16))
     block[:, 12:15] = 0.0
     block[:, 15] = 1.0
@@ -156,6 +164,38 @@ def poses_from(positions: FloatArray, quaternions: FloatArray, out: FloatArray |
         b[:, 3:12:4] = positions[start:stop]
         poses[start:stop].reshape(-1, 16)[:] = b
     return poses
+
+
+#: From this many poses on, :func:`poses_from` writes them in one compiled pass (the same
+#: arithmetic; below it the first call's compilation would cost more than it saves).
+COMPILED_FROM = 50_000
+
+
+def _poses(positions: FloatArray, quaternions: FloatArray, out: FloatArray) -> None:
+    """:func:`poses_from`'s arithmetic, target by target, straight into ``out`` (N, 4, 4)."""
+    for i in prange(len(positions)):
+        w, x, y, z = quaternions[i, 0], quaternions[i, 1], quaternions[i, 2], quaternions[i, 3]
+        xx, yy, zz = x * x, y * y, z * z
+        xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+        out[i, 0, 0] = 1.0 - 2.0 * (yy + zz)
+        out[i, 0, 1] = 2.0 * (xy - wz)
+        out[i, 0, 2] = 2.0 * (xz + wy)
+        out[i, 1, 0] = 2.0 * (xy + wz)
+        out[i, 1, 1] = 1.0 - 2.0 * (xx + zz)
+        out[i, 1, 2] = 2.0 * (yz - wx)
+        out[i, 2, 0] = 2.0 * (xz - wy)
+        out[i, 2, 1] = 2.0 * (yz + wx)
+        out[i, 2, 2] = 1.0 - 2.0 * (xx + yy)
+        out[i, 0, 3] = positions[i, 0]
+        out[i, 1, 3] = positions[i, 1]
+        out[i, 2, 3] = positions[i, 2]
+        out[i, 3, 0] = 0.0
+        out[i, 3, 1] = 0.0
+        out[i, 3, 2] = 0.0
+        out[i, 3, 3] = 1.0
+
+
+_POSES = Compiled(_poses, parallel=True)
 
 
 def rotations_from_approach(approach: FloatArray, x_hint: FloatArray) -> FloatArray:

@@ -47,8 +47,12 @@ MERGE = 1e-9
 MAX_GRID_POINTS = 400_000
 #: Points inside each grid interval where the rebuilt motion is checked against the limits.
 CHECK_SAMPLES = 8
-#: Rounds of bisecting the intervals that pass a limit.
+#: Rounds of splitting the intervals that pass a limit.
 MAX_ROUNDS = 8
+#: Pieces each such interval is split into per round.
+SPLIT = 2
+#: Targets on each side of a segments' junction that are grid points.
+JUNCTION_KNOTS = 8
 #: Relative excess over a limit tolerated by the dense check (rounding).
 DENSE_TOLERANCE = 1e-4
 _CHECK_BLOCK = 20_000
@@ -108,7 +112,8 @@ class Timing:
     s: FloatArray
     """Arc length of each target [m]."""
     grid_s: FloatArray = field(default_factory=lambda: np.zeros(0))
-    """The parameterisation's grid along the path [m], shape (K,), every target among it."""
+    """The parameterisation's grid along the path [m], shape (K,): the ends and the segments'
+    junctions among it, at most a grid step apart."""
     grid_t: FloatArray = field(default_factory=lambda: np.zeros(0))
     """Time at each grid point [s], shape (K,)."""
     grid_sd: FloatArray = field(default_factory=lambda: np.zeros(0))
@@ -281,21 +286,23 @@ def plan_timing(
             s[:1], np.zeros(1), np.zeros(1),
         )  # fmt: skip
     path = toppra.SplineInterpolator(s, np.column_stack([q, s]))
-    grid = time_grid(s, max_grid_step)
+    key = grid_keys(s, np.asarray(targets.segment)[keep], max_grid_step)
+    grid = time_grid(s[key], max_grid_step)
     logging.getLogger("toppra").setLevel(logging.ERROR)
     scale_v, scale_a = np.ones(7), np.ones(7)
     for _ in range(MAX_ROUNDS):
         sd = _solve(
             toppra, algo, constraint, path, grid, np.append(vmax, speed) * scale_v, np.append(amax, accel) * scale_a
         )
-        worst_v, worst_a, bad = _dense_check(path, grid, sd, np.append(vmax, speed), np.append(amax, accel))
+        worst_v, worst_a, bad = _dense_check(path, grid, sd, np.append(vmax, speed), np.append(amax, accel), s)
         if not bad.any():
             break
-        if len(grid) + int(bad.sum()) <= MAX_GRID_POINTS:
-            # bisect the intervals where the motion passes a limit between grid points
-            grid = np.unique(
-                np.concatenate([grid, 0.5 * (grid[:-1][bad] + grid[1:][bad])])
-            )  # a midpoint can round onto an end
+        if len(grid) + (SPLIT - 1) * int(bad.sum()) <= MAX_GRID_POINTS:
+            # split the intervals where the motion passes a limit between grid points in
+            # SPLIT (halves)
+            cut = (np.arange(1, SPLIT) / SPLIT)[None, :]
+            lo, hi = grid[:-1][bad, None], grid[1:][bad, None]
+            grid = np.unique(np.concatenate([grid, (lo + cut * (hi - lo)).ravel()]))  # a cut can round onto an end
         else:
             scale_v = scale_v / np.maximum(worst_v, 1.0) * np.where(worst_v > 1.0, 1.0 - 1e-4, 1.0)
             scale_a = scale_a / np.maximum(worst_a, 1.0) * np.where(worst_a > 1.0, 1.0 - 1e-4, 1.0)
@@ -303,7 +310,7 @@ def plan_timing(
         sd = _solve(
             toppra, algo, constraint, path, grid, np.append(vmax, speed) * scale_v, np.append(amax, accel) * scale_a
         )
-        worst_v, worst_a, bad = _dense_check(path, grid, sd, np.append(vmax, speed), np.append(amax, accel))
+        worst_v, worst_a, bad = _dense_check(path, grid, sd, np.append(vmax, speed), np.append(amax, accel), s)
         if bad.any():  # last resort: every limit scaled by its worst excess, which the check then meets
             factor = float(max(worst_v.max(), np.sqrt(worst_a.max())))
             sd = _solve(
@@ -314,11 +321,14 @@ def plan_timing(
     sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)  # constant along each grid interval
     dt = np.where(sd[:-1] + sd[1:] > 0, 2.0 * ds / np.maximum(sd[:-1] + sd[1:], 1e-300), 0.0)
     t_grid = np.concatenate([[0.0], np.cumsum(dt)])
-    at = np.searchsorted(grid, s)  # the targets are grid points
-    at = np.minimum(at, len(grid) - 1)
-    t = t_grid[at]
-    sd_t = sd[at]
-    sdd_t = np.append(sdd, sdd[-1])[at]  # the last target: the stretch that ends there
+    # each target inside its grid interval (the stretch that starts there; the last target: the
+    # stretch that ends there), where ds/dt squared is linear in s
+    at = np.clip(np.searchsorted(grid, s, side="right") - 1, 0, len(grid) - 2)
+    u = s - grid[at]
+    sdd_t = sdd[at]
+    sd_t = np.where(u > 0, np.sqrt(np.maximum(sd[at] ** 2 + 2.0 * sdd_t * u, 0.0)), sd[at])
+    moving = sd[at] + sd_t
+    t = t_grid[at] + np.where(moving > 0, 2.0 * u / np.maximum(moving, 1e-300), 0.0)
     dq, ddq = path(s, 1)[:, :6], path(s, 2)[:, :6]
     qd = dq * sd_t[:, None]
     qdd = ddq * sd_t[:, None] ** 2 + dq * sdd_t[:, None]
@@ -353,9 +363,21 @@ def plan_timing(
     )
 
 
+def grid_keys(s: FloatArray, segment: NDArray[np.int64], step: float) -> NDArray[np.int64]:
+    """Which targets (arc lengths ``s`` (K,), their segments) are grid points of the timing: the
+    path's ends, :data:`JUNCTION_KNOTS` targets each side of every segments' junction (where the
+    joint path may bend, and its spline rings for a few knots) and a target every half grid step.
+    Not every target where they are much closer: 10^4 targets 37 um apart would be 10^4 solver
+    steps for no accuracy. The motion is still checked between grid points at every target."""
+    junctions = np.flatnonzero(np.diff(segment) != 0) + 1
+    near = (junctions[:, None] + np.arange(-JUNCTION_KNOTS, JUNCTION_KNOTS + 1)[None, :]).ravel()
+    thin = np.flatnonzero(np.diff(np.floor((s - s[0]) / (0.5 * step))) != 0) + 1
+    return np.unique(np.concatenate([[0, len(s) - 1], np.clip(near, 0, len(s) - 1), thin]))
+
+
 def time_grid(s: FloatArray, step: float) -> FloatArray:
-    """The grid of the time parameterisation along arc lengths ``s`` (K,) [m]: every target, at most
-    ``step`` apart, and finer towards both ends (halving down to 1 micrometre), where the motion
+    """The grid of the time parameterisation through arc lengths ``s`` (K,) [m] (the
+    :func:`grid_keys` targets): every one of them, at most ``step`` apart, and finer towards both ends (halving down to 1 micrometre), where the motion
     starts and stops within far less than a step at slow speeds."""
     length = float(s[-1] - s[0])
     step = max(step, length / MAX_GRID_POINTS * 4)
@@ -367,7 +389,7 @@ def time_grid(s: FloatArray, step: float) -> FloatArray:
     ends = ends[ends >= END_STEP]
     ends = ends[ends < 0.5 * length]
     grid = np.unique(np.concatenate([grid, s[0] + ends, s[-1] - ends, s]))
-    # the targets exactly, and no two grid points within a nanometre (the pieces and the end
+    # the keys exactly, and no two grid points within a nanometre (the pieces and the end
     # refinement can fall a rounding apart; toppra would read the pair as a huge acceleration)
     target = np.isin(grid, s)
     close = np.diff(grid) <= MERGE
@@ -399,29 +421,40 @@ def _solve(
 
 
 def _dense_check(
-    path: Any, grid: FloatArray, sd: FloatArray, vel: FloatArray, acc: FloatArray
+    path: Any, grid: FloatArray, sd: FloatArray, vel: FloatArray, acc: FloatArray, knots: FloatArray
 ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """The motion the timing describes, rebuilt at :data:`CHECK_SAMPLES` points inside every grid
-    interval (the path velocity squared is linear in s there, the acceleration constant): the worst
-    ratio of each coordinate's velocity and acceleration to its limit, (7,) each, and which grid
-    intervals pass a limit anywhere, (K - 1,)."""
+    interval and as many more for each of the joint path's ``knots`` (the targets) inside it (the
+    path velocity squared is linear in s there, the acceleration constant): the worst ratio of
+    each coordinate's velocity and acceleration to its limit, (7,) each, and which grid intervals
+    pass a limit anywhere, (K - 1,)."""
     ds = np.diff(grid)
     sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
     worst_v, worst_a = np.zeros(7), np.zeros(7)
     bad = np.zeros(len(ds), dtype=bool)
-    u = (np.arange(CHECK_SAMPLES) + 0.5) / CHECK_SAMPLES
-    for a in range(0, len(ds), _CHECK_BLOCK):
-        b = min(len(ds), a + _CHECK_BLOCK)
-        ss = (grid[a:b, None] + u[None, :] * ds[a:b, None]).ravel()
-        sd2 = np.maximum(sd[a:b, None] ** 2 + 2.0 * sdd[a:b, None] * (u[None, :] * ds[a:b, None]), 0.0).ravel()
-        acc_s = np.repeat(sdd[a:b], CHECK_SAMPLES)
+    inside = np.searchsorted(knots, grid[1:], side="left") - np.searchsorted(knots, grid[:-1], side="right")
+    samples = CHECK_SAMPLES * (1 + np.maximum(inside, 0))
+    ends = np.cumsum(samples)
+    a = 0
+    while a < len(ds):  # blocks of about _CHECK_BLOCK intervals' worth of samples
+        b = max(a + 1, int(np.searchsorted(ends, ends[a] - samples[a] + _CHECK_BLOCK * CHECK_SAMPLES)))
+        b = min(b, len(ds))
+        m = samples[a:b]
+        interval = np.repeat(np.arange(a, b), m)
+        first = np.repeat(np.cumsum(m) - m, m)
+        u = ((np.arange(int(m.sum())) - first) + 0.5) / np.repeat(m, m)
+        along = u * ds[interval]
+        ss = grid[interval] + along
+        sd2 = np.maximum(sd[interval] ** 2 + 2.0 * sdd[interval] * along, 0.0)
+        acc_s = sdd[interval]
         d1, d2 = path(ss, 1), path(ss, 2)
         v = np.abs(d1) * np.sqrt(sd2)[:, None] / vel
         ac = np.abs(d2 * sd2[:, None] + d1 * acc_s[:, None]) / acc
         worst_v = np.maximum(worst_v, v.max(axis=0))
         worst_a = np.maximum(worst_a, ac.max(axis=0))
         over = (v > 1.0 + DENSE_TOLERANCE).any(axis=1) | (ac > 1.0 + DENSE_TOLERANCE).any(axis=1)
-        bad[a:b] = over.reshape(b - a, CHECK_SAMPLES).any(axis=1)
+        np.logical_or.at(bad, interval[over], True)
+        a = b
     return worst_v, worst_a, bad
 
 

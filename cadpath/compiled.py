@@ -1,0 +1,43 @@
+"""Loops compiled with numba, on first use.
+
+A few inner loops are sequential or touch every element once, where numpy pays a call, a
+temporary and a pass over memory per operation (the rotation search's dynamic programme, the
+poses written from quaternions). They are written as plain Python over arrays and compiled when
+first called: importing numba costs a quarter of a second, which a session that never calls
+them does not pay, and the machine code is kept beside the module (``cache=True``), so a later
+process loads it in a fraction of a second. No fast-math: the compiled loop does the arithmetic
+the array form does, in the same order, and gives the same numbers.
+
+A loop that may run on several cores iterates over ``prange(n)`` (a global of its module):
+``range`` when the function runs as Python, ``numba.prange`` once it is compiled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+
+def prange(*args: int) -> range:
+    """``range`` in Python; the compiled loop's ``numba.prange`` (see the module)."""
+    return range(*args)
+
+
+class Compiled:
+    """``fn`` compiled on its first call (``parallel``: its ``prange`` loops on every core)."""
+
+    def __init__(self, fn: Callable[..., Any], *, parallel: bool = False) -> None:
+        self.fn, self.parallel = fn, parallel
+        self._jitted: Callable[..., Any] | None = None
+
+    def __call__(self, *args: Any) -> Any:
+        if self._jitted is None:
+            import numba
+
+            if "prange" in self.fn.__globals__:
+                self.fn.__globals__["prange"] = numba.prange
+            self._jitted = numba.njit(cache=True, nogil=True, parallel=self.parallel)(self.fn)
+        return self._jitted(*args)
+
+
+__all__ = ["Compiled", "prange"]
