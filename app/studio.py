@@ -58,6 +58,8 @@ class Studio:
         self.view = SceneView(self.server, state, self.guard(self._on_mesh_click))
         self.view.on_key_moved = self._on_key_moved
         self.view.on_part_moved = self._on_part_moved
+        with state.lock:  # the cell first: a page that connects gets its meshes before the panels
+            self.view.draw_cell()
         gui = self.server.gui
         self.status = gui.add_markdown("**Status:** Ready.")
         self.station_md = gui.add_markdown("")

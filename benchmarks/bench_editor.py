@@ -9,6 +9,9 @@ Run: ``python benchmarks/bench_editor.py [--edits N] [--no-browser]``.
    The baseline measured in the same run is the same edit derived from scratch: the whole
    document validated, every path discretized and its deviation measured (what each edit cost
    before results were kept per path content).
+   Then a key point of one segment in the middle of the one path moved (the Edit tab's drag),
+   against the same edit with every segment built, oriented and measured again (the earlier code,
+   before pieces and deviations were kept per segment). Goals: 100 ms and 300 ms.
 2. The demo's first rendered frame in headless Debian Chromium with software WebGL: from opening
    the page to the first frame with the cell drawn. Goal: 3 s. The baseline is the first frame of
    an empty viser server in the same browser.
@@ -87,6 +90,35 @@ def edit_latency(segments: int, edits: int, paths: int = 20) -> tuple[float, flo
         studio.server.stop()
 
 
+def move_latency(segments: int, edits: int, earlier: bool) -> tuple[float, int]:
+    """A key point of one segment in the middle of a one-path project of ``segments`` moved (the
+    Edit tab's drag), to every handle updated; ``earlier``: every segment built, oriented and
+    measured again (the kept pieces and deviations forgotten before each edit, as before they
+    were kept per segment)."""
+    from cadpath.studio.state import results
+
+    folder = Path(tempfile.mkdtemp()) / "cell"
+    state = StudioState.open(big_project(folder, segments, 1))
+    studio = Studio(state, port=free_port())
+    try:
+        state.station.select("p0")
+        mid = segments // 2
+        row, col = divmod(mid + 1, 20)
+        times = []
+        for i in range(edits):
+            if earlier:
+                state.project._pieces.clear()
+                results._DEVIATION.clear()
+            t0 = time.perf_counter()
+            with state.lock:  # a new place every time: no result of an earlier edit can be reused
+                x = 0.30 + 0.01 * (col if row % 2 == 0 else 19 - col)
+                state.station.move_key_point("p0", mid, 1, [x + 0.0001 * (i + 1), -0.19 + 0.001 * row, 0.1])
+            times.append(time.perf_counter() - t0)
+        return statistics.median(times), len(state.results.derived("p0").targets)
+    finally:
+        studio.server.stop()
+
+
 def first_frame(url: str, wait_node: str | None) -> float:
     from playwright.sync_api import sync_playwright
 
@@ -123,6 +155,14 @@ def main() -> None:
         print(
             f"{n:>6} segments ({targets} targets) in one path: step edit -> handles updated {ours * 1e3:.1f} ms; "
             f"derived from scratch {scratch * 1e3:.1f} ms; ratio {scratch / ours:.1f}x"
+        )
+    for n, goal in ((1_000, 0.100), (10_000, 0.300)):  # one segment of the one path changes
+        ours, targets = move_latency(n, args.edits, earlier=False)
+        before, _ = move_latency(n, max(3, args.edits // 3), earlier=True)
+        print(
+            f"{n:>6} segments ({targets} targets) in one path: a key point of one segment moved -> handles updated "
+            f"{ours * 1e3:.1f} ms (goal {goal * 1e3:.0f} ms, {'met' if ours < goal else 'NOT met'}); "
+            f"every segment derived again (the earlier code) {before * 1e3:.1f} ms; ratio {before / ours:.1f}x"
         )
     if args.no_browser:
         return

@@ -157,3 +157,17 @@ def test_the_bulk_pass_and_the_grammar_agree_on_mutated_programs(case):
     texts = list(_demo(fmt))
     texts[which] = _mutate(texts[which], edits)
     _same(_read(fmt, texts, True), _read(fmt, texts, False))
+
+
+def test_a_minus_sign_before_an_aggregate_is_refused_by_line_and_column():
+    """A '-' typed before a robtarget's brackets (found by the mutation test: it crashed the grammar
+    reader with a TypeError) is refused by name, the same way with and without the bulk pass."""
+    text = _texts("rapid")[0]
+    lines = text.splitlines()
+    at = next(i for i, line in enumerate(lines) if "robtarget" in line.lower() and ":=[[" in line.replace(" ", ""))
+    column = lines[at].index("[[") + 1
+    lines[at] = lines[at].replace("[[", "-[[", 1)
+    bad = "\n".join(lines) + "\n"
+    refused = _read("rapid", [bad], True)
+    assert refused == _read("rapid", [bad], False)
+    assert refused == f"refused: RAPID line {at + 1}, column {column}: a minus sign before a value that is not a number"

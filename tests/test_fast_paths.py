@@ -89,6 +89,40 @@ def test_discretizing_in_place_gives_the_same_targets(seed, n):
     np.testing.assert_array_equal(new.chord, chord)
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 8))
+def test_joining_each_segments_kept_piece_gives_the_paths_targets(seed, n):
+    """What a project keeps per segment (its oriented piece), joined, is the path's discretization
+    to the bit."""
+    from cadpath.path.targets import join_pieces, piece_of
+
+    path = _random_path(seed, n)
+    new = join_pieces([piece_of(seg) for seg in path.segments])
+    old = path.discretize(process=False)
+    for a, b in ((new.poses, old.poses), (new.s, old.s), (new.segment, old.segment), (new.chord, old.chord)):
+        np.testing.assert_array_equal(a, b)
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 10_000))
+def test_poses_written_in_one_compiled_pass_are_the_blockwise_ones(seed):
+    from cadpath.path import orientation
+
+    rng = np.random.default_rng(seed)
+    n = orientation.COMPILED_FROM + int(rng.integers(0, 5000))
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    p = rng.uniform(-1, 1, (n, 3))
+    compiled = orientation.poses_from(p, q)
+    saved = orientation.COMPILED_FROM
+    orientation.COMPILED_FROM = 10**12
+    try:
+        blockwise = orientation.poses_from(p, q)
+    finally:
+        orientation.COMPILED_FROM = saved
+    np.testing.assert_array_equal(compiled, blockwise)
+
+
 def test_a_long_segment_is_oriented_in_blocks_with_the_same_result():
     seg = ArcSegment(
         [[0.0, 0.0, 0.0], [0.3, 0.3, 0.0], [0.6, 0.0, 0.1]],

@@ -584,3 +584,46 @@ def test_a_search_runs_off_the_document_one_at_a_time_and_can_be_cancelled(state
     # left alone, it finishes and is kept
     result = state.analysis.place_base("seam", x=(-0.05, 0.05), y=(-0.05, 0.05), yaw_deg=(0, 0))
     assert state.analysis.base_search.paths == "seam" and state.analysis.base_search.result is result
+
+
+def test_moving_one_key_point_of_a_long_path_derives_what_a_fresh_project_derives(tmp_path):
+    """The pieces and deviations kept per segment: after moving one point of a 60-segment path
+    (and back, and an undo), the targets, deviation and chord error are those a project opened
+    afresh derives, bit for bit."""
+    from cadpath.studio.state.results import _derive
+
+    from cadpath.project import Project, dump_project
+
+    shutil.copytree(DEMO, tmp_path / "demo")
+    project = Project.open(tmp_path / "demo" / "project.json")
+    doc = project.doc.model_copy(deep=True)
+    seam = doc.paths[0]
+    first = seam.segments[0]
+    a, b = np.asarray(first.points[0]), np.asarray(first.points[-1])
+    pieces = []
+    for k in range(60):
+        seg = first.model_copy(deep=True)
+        seg.kind, seg.orientations = "linear", [first.orientations[0]]
+        seg.points = [(a + (b - a) * k / 60).tolist(), (a + (b - a) * (k + 1) / 60).tolist()]
+        pieces.append(seg)
+    seam.segments = pieces
+    (tmp_path / "demo" / "long.json").write_text(dump_project(doc))
+    state = StudioState.open(tmp_path / "demo" / "long.json")
+    name = seam.name
+    state.results.derived(name)
+    moved = (a + (b - a) * 30.5 / 60 + [0.0, 0.002, 0.0]).tolist()
+    for _ in range(2):
+        state.station.move_key_point(name, 30, 0, moved)
+        fresh = _derive(Project(state.doc, state.project.folder), name)
+        got = state.results.derived(name)
+        assert got is not None
+        for x, y in (
+            (got.targets.poses, fresh.targets.poses),
+            (got.deviation, fresh.deviation),
+            (got.chord, fresh.chord),
+        ):
+            np.testing.assert_array_equal(x, y)
+        assert np.max(got.deviation) < 1e-12  # straight segments: their targets on their lines
+        state.document.undo()
+        fresh = _derive(Project(state.doc, state.project.folder), name)
+        np.testing.assert_array_equal(state.results.derived(name).targets.poses, fresh.targets.poses)

@@ -11,6 +11,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
+from weakref import WeakKeyDictionary
 
 import numpy as np
 from numpy.typing import NDArray
@@ -213,6 +214,11 @@ class Results:
         }
 
 
+#: Deviation of a library segment's own targets, per segment object (its first target or not,
+#: its target count): an edit of one segment of a long path measures only that one.
+_DEVIATION: WeakKeyDictionary[Any, tuple[tuple[bool, int], NDArray[np.float64]]] = WeakKeyDictionary()
+
+
 def _derive(project: Project, name: str) -> Derived:
     targets = project.targets(name)
     path = project.build_path(name)
@@ -220,10 +226,19 @@ def _derive(project: Project, name: str) -> Derived:
     pct = np.zeros(len(targets))
     kinds = []
     bounds = np.searchsorted(targets.segment, np.arange(len(path.segments) + 1))
+    docs = project.path_doc(name).segments
+    owner = project.segment_owner(name)
     for i, seg in enumerate(path.segments):
         idx = slice(int(bounds[i]), int(bounds[i + 1]))
         kinds.append(kind_of(seg.kind, len(seg.points), getattr(seg, "normals", None) is not None).mode)
-        d = segment_deviation(seg, targets.positions[idx])
+        # a segment's own targets (not projected onto the cell) measure the same every time: the
+        # project keeps the segment object while its content is unchanged
+        own = docs[owner[i]].projection in (None, "none")
+        key = (i == 0, idx.stop - idx.start)
+        kept = _DEVIATION.get(seg) if own else None
+        d = kept[1] if kept is not None and kept[0] == key else segment_deviation(seg, targets.positions[idx])
+        if own and d is not None:
+            _DEVIATION[seg] = (key, d)
         if d is None:  # a curve from surface normals stands for the surface: measure from it
             on_surface, _ = project.cell().surface_along(targets.positions[idx], targets.poses[idx, :3, 2])
             d = np.linalg.norm(targets.positions[idx] - on_surface, axis=1)

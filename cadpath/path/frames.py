@@ -66,6 +66,20 @@ def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
 
 def check_rigid(poses: FloatArray, name: str) -> None:
     """Refuse a matrix that is not a rigid motion (scaled, sheared, mirrored, or a bad last row)."""
+    with np.errstate(all="ignore"):  # a huge value overflows: not finite, so refused below
+        ortho, det = _rigidity(poses)
+    bottom = np.max(np.abs(poses[:, 3] - [0.0, 0.0, 0.0, 1.0]), axis=1, initial=0.0)
+    bad = np.flatnonzero(~(ortho <= 1e-6) | ~(det >= 0.0) | ~(bottom <= 1e-12))  # NaN is bad too
+    if bad.size:
+        i = int(bad[0])
+        raise GeometryError(
+            f"{name}[{i}] is not a rigid pose (rotation orthonormal to 1e-6 with det +1, last row 0 0 0 1): "
+            f"|R^T R - I| = {ortho[i]:.3g}, det R = {det[i]:.6g}, last row {_show(poses[i, 3])}"
+        )
+
+
+def _rigidity(poses: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``max |R^T R - I|`` and ``det R`` of each pose."""
     if len(poses) > 2048:
         # many poses: the columns' dot products (R^T R is symmetric: six of them) and
         # det R = c0 . (c1 x c2) as plain array arithmetic, a third of a batched einsum and det
@@ -84,14 +98,7 @@ def check_rigid(poses: FloatArray, name: str) -> None:
             - a[:, 1] * (b[:, 0] * c[:, 2] - b[:, 2] * c[:, 0])
             + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])
         )
-    bottom = np.max(np.abs(poses[:, 3] - [0.0, 0.0, 0.0, 1.0]), axis=1, initial=0.0)
-    bad = np.flatnonzero((ortho > 1e-6) | (det < 0.0) | (bottom > 1e-12))
-    if bad.size:
-        i = int(bad[0])
-        raise GeometryError(
-            f"{name}[{i}] is not a rigid pose (rotation orthonormal to 1e-6 with det +1, last row 0 0 0 1): "
-            f"|R^T R - I| = {ortho[i]:.3g}, det R = {det[i]:.6g}, last row {_show(poses[i, 3])}"
-        )
+    return ortho, det
 
 
 def invert_pose(pose: Any) -> FloatArray:

@@ -176,6 +176,59 @@ class Path:
         return with_process_angles(targets, self) if process else targets
 
 
+@dataclass(frozen=True, eq=False)
+class Piece:
+    """One segment's oriented targets before a path joins them (its first sample included): what
+    a project keeps per segment, so that an edit of one segment of a long path orients only it."""
+
+    poses: FloatArray
+    """Shape (n, 4, 4)."""
+    s: FloatArray
+    """Arc length from the segment's start, shape (n,) [m]."""
+    chord: FloatArray
+    """Chord error of each move, shape (n - 1,) [m]."""
+
+
+def piece_of(seg: Segment) -> Piece:
+    """A segment's :class:`Piece`: sampled and oriented as :meth:`Path.discretize` does it."""
+    sample = seg.sample()
+    poses = np.empty((len(sample.s), 4, 4))
+    for lo in range(0, len(sample.s), _BLOCK):
+        hi = min(len(sample.s), lo + _BLOCK)
+        poses_from(sample.positions[lo:hi], orient(seg.orientations, sample.key_s, sample.s[lo:hi]), out=poses[lo:hi])
+    return Piece(_readonly(poses), _readonly(np.asarray(sample.s)), _readonly(np.asarray(sample.chord_error)))
+
+
+def join_pieces(pieces: Sequence[Piece], name: str = "path") -> Targets:
+    """The path's targets from its segments' pieces, the junction targets not duplicated: the
+    same numbers as :meth:`Path.discretize` without process angles."""
+    total = 0
+    for i, piece in enumerate(pieces):
+        total += len(piece.s) - (0 if i == 0 else 1)
+        if total > tol.MAX_TARGETS_PER_PATH:
+            raise GeometryError(
+                f"path {name!r} would have more than {tol.MAX_TARGETS_PER_PATH:,} targets "
+                f"(reached at segment {i}); use larger steps or split the path"
+            )
+    poses = np.empty((total, 4, 4))
+    s_all = np.empty(total)
+    seg_ids = np.empty(total, dtype=np.int64)
+    chords = np.empty(max(total - 1, 0))
+    at = c_at = 0
+    offset = 0.0
+    for i, piece in enumerate(pieces):
+        first = 0 if i == 0 else 1
+        n = len(piece.s) - first
+        poses[at : at + n] = piece.poses[first:]
+        np.add(piece.s[first:], offset, out=s_all[at : at + n])
+        seg_ids[at : at + n] = i
+        chords[c_at : c_at + len(piece.chord)] = piece.chord
+        c_at += len(piece.chord)
+        offset += float(piece.s[-1])
+        at += n
+    return Targets(_readonly(poses), _readonly(s_all), _readonly(seg_ids), _readonly(chords))
+
+
 def with_process_angles(targets: Targets, path: Path) -> Targets:
     """Targets with each segment's tool x, lead, tilt and spin applied (``cadpath.path.process``).
 

@@ -217,7 +217,15 @@ def _value(node: Any) -> Any:
     if kind == "number":
         return float(node.children[0])
     if kind == "neg":
-        return -_value(node.children[0])
+        value = _value(node.children[0])
+        if not isinstance(value, float):
+            line, column = getattr(node.meta, "line", 0), getattr(node.meta, "column", 0)
+            raise ProgramError(
+                f"RAPID line {line}, column {column}: a minus sign before a value that is not a number",
+                line=line,
+                column=column,
+            )
+        return -value
     if kind == "string":
         return str(node.children[0])[1:-1]
     if kind == "aggregate":

@@ -16,7 +16,7 @@ from cadpath.path.frames import frame_from_points, invert_pose
 from cadpath.path.kinds import SEGMENT_KINDS
 from cadpath.path.orientation import rotations_from_approach
 from cadpath.path.segments import Segment
-from cadpath.path.targets import Path, Targets, with_process_angles
+from cadpath.path.targets import Path, Piece, Targets, join_pieces, piece_of, with_process_angles
 from cadpath.project.document import ProjectError, read_project, resolve_mesh, save_project
 from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc
 
@@ -46,6 +46,9 @@ class Project:
     """Library paths (and each segment's document segment) keyed on the path document's JSON."""
     _checked: tuple[str, Any, Any] | None = field(default=None, repr=False)
     """(robot document JSON, the placed robot, its collision checker for this cell)."""
+    _pieces: dict[str, list[list[Any]]] = field(default_factory=dict, repr=False)
+    """Per segment document's JSON: its library segments and their oriented pieces (None until
+    needed), ``[[segment, piece], ...]``; an edit of one segment of a long path builds only it."""
 
     def derive(self, doc: ProjectDoc) -> Project:
         """A project for an edited document in the same folder, reusing the loaded cell and the
@@ -60,6 +63,7 @@ class Project:
             dict(self._breps) if same_cell else {},
             dict(self._paths) if same_cell else {},
             self._checked if same_cell else None,
+            self._pieces if same_cell else {},  # shared: keyed on content, valid in the same cell
         )
 
     @classmethod
@@ -177,22 +181,40 @@ class Project:
         """For each library segment of :meth:`build_path`, the index of its document segment."""
         return self._build(name)[1]
 
-    def _build(self, name: str) -> tuple[Path, list[int]]:
+    def _segment_keys(self, doc: PathDoc) -> list[str]:
+        return [s.model_dump_json() for s in doc.segments]
+
+    def _build(self, name: str, keys: list[str] | None = None) -> tuple[Path, list[int]]:
         doc = self.path_doc(name)
-        key = doc.model_dump_json(include={"name", "segments"})
+        keys = self._segment_keys(doc) if keys is None else keys
+        key = doc.name + "\n" + "\n".join(keys)
         if key not in self._paths:
             if len(self._paths) > 64:
                 self._paths.clear()
-            self._paths[key] = self._build_doc(doc)
+            self._paths[key] = self._build_doc(doc, keys)
         return self._paths[key]
 
-    def _build_doc(self, doc: PathDoc) -> tuple[Path, list[int]]:
+    #: Segment documents whose library segments and pieces are kept (beyond it all are forgotten).
+    MAX_PIECES = 50_000
+
+    def _made(self, seg: SegmentDoc, key: str) -> list[list[Any]]:
+        """The library segments of a segment document with their pieces, built once per content."""
+        found = self._pieces.get(key)
+        if found is None:
+            if len(self._pieces) >= self.MAX_PIECES:
+                self._pieces.clear()
+            found = [[made, None] for made in SEGMENT_KINDS[seg.kind].from_doc(seg).expand(self)]
+            self._pieces[key] = found
+        return found
+
+    def _build_doc(self, doc: PathDoc, keys: list[str] | None = None) -> tuple[Path, list[int]]:
         name = doc.name
+        keys = self._segment_keys(doc) if keys is None else keys
         segments: list[Segment] = []
         owner: list[int] = []
-        for i, s in enumerate(doc.segments):
+        for i, (s, key) in enumerate(zip(doc.segments, keys, strict=True)):
             try:
-                made = SEGMENT_KINDS[s.kind].from_doc(s).expand(self)
+                made = [m for m, _ in self._made(s, key)]
             except CadpathError as err:
                 raise ProjectError(f"path {name!r}: segment {i}: {err}") from err
             segments.extend(made)
@@ -222,12 +244,13 @@ class Project:
     def targets(self, name: str) -> Targets:
         """World targets of a named path, with ``"orientation": "surface"`` segments applied."""
         doc = self.path_doc(name)
-        key = doc.model_dump_json()
+        seg_keys = self._segment_keys(doc)
+        key = doc.model_dump_json(exclude={"segments"}) + "\n".join(seg_keys)
         if key in self._targets:
             return self._targets[key]
-        path, owner = self._build(name)
+        path, owner = self._build(name, seg_keys)
         try:
-            targets = path.discretize(process=False)
+            targets = join_pieces(self._path_pieces(doc, seg_keys), name)
             surface = [k for k, i in enumerate(owner) if doc.segments[i].orientation == "surface"]
             if surface:
                 targets = surface_oriented(targets, surface, self.cell())
@@ -250,6 +273,16 @@ class Project:
             self._targets.clear()
         self._targets[key] = targets
         return targets
+
+    def _path_pieces(self, doc: PathDoc, keys: list[str]) -> list[Piece]:
+        """Every library segment's piece, oriented once per segment content."""
+        out: list[Piece] = []
+        for s, key in zip(doc.segments, keys, strict=True):
+            for entry in self._made(s, key):
+                if entry[1] is None:
+                    entry[1] = piece_of(entry[0])
+                out.append(entry[1])
+        return out
 
     def targets_in_frame(self, name: str) -> tuple[Targets, FloatArray]:
         """Targets of a path expressed in its work frame (eqs 2-3), and ``T_world_frame``."""
