@@ -142,17 +142,10 @@ class Path:
         for i, seg in enumerate(self.segments):
             sampled = seg.sample()
             total += len(sampled.s) - (0 if i == 0 else 1)
-            if total > tol.MAX_TARGETS_PER_PATH:
-                raise GeometryError(
-                    f"path {self.name!r} would have more than {tol.MAX_TARGETS_PER_PATH:,} targets "
-                    f"(reached at segment {i}); use larger steps or split the path"
-                )
+            _refuse_over_path(total, self.name, i)
             samples.append(sampled)
         del sampled
-        poses = np.empty((total, 4, 4))
-        s_all = np.empty(total)
-        seg_ids = np.empty(total, dtype=np.int64)
-        chords = np.empty(max(total - 1, 0))
+        poses, s_all, seg_ids, chords = _result(total)
         at = c_at = 0
         offset = 0.0
         for i, seg in enumerate(self.segments):
@@ -174,6 +167,19 @@ class Path:
             at += n
         targets = Targets(_readonly(poses), _readonly(s_all), _readonly(seg_ids), _readonly(chords))
         return with_process_angles(targets, self) if process else targets
+
+
+def _refuse_over_path(total: int, name: str, segment: int) -> None:
+    if total > tol.MAX_TARGETS_PER_PATH:
+        raise GeometryError(
+            f"path {name!r} would have more than {tol.MAX_TARGETS_PER_PATH:,} targets "
+            f"(reached at segment {segment}); use larger steps or split the path"
+        )
+
+
+def _result(total: int) -> tuple[FloatArray, FloatArray, NDArray[np.int64], FloatArray]:
+    """A path's arrays to fill: poses, arc lengths, segment indices, chord errors."""
+    return np.empty((total, 4, 4)), np.empty(total), np.empty(total, dtype=np.int64), np.empty(max(total - 1, 0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -205,15 +211,8 @@ def join_pieces(pieces: Sequence[Piece], name: str = "path") -> Targets:
     total = 0
     for i, piece in enumerate(pieces):
         total += len(piece.s) - (0 if i == 0 else 1)
-        if total > tol.MAX_TARGETS_PER_PATH:
-            raise GeometryError(
-                f"path {name!r} would have more than {tol.MAX_TARGETS_PER_PATH:,} targets "
-                f"(reached at segment {i}); use larger steps or split the path"
-            )
-    poses = np.empty((total, 4, 4))
-    s_all = np.empty(total)
-    seg_ids = np.empty(total, dtype=np.int64)
-    chords = np.empty(max(total - 1, 0))
+        _refuse_over_path(total, name, i)
+    poses, s_all, seg_ids, chords = _result(total)
     at = c_at = 0
     offset = 0.0
     for i, piece in enumerate(pieces):
