@@ -36,7 +36,10 @@ class Compiled:
 
             if "prange" in self.fn.__globals__:
                 self.fn.__globals__["prange"] = numba.prange
-            self._jitted = numba.njit(cache=True, nogil=True, parallel=self.parallel)(self.fn)
+            try:
+                self._jitted = numba.njit(cache=True, nogil=True, parallel=self.parallel)(self.fn)
+            except RuntimeError:  # nowhere to keep the machine code (a read-only install): compile each run
+                self._jitted = numba.njit(nogil=True, parallel=self.parallel)(self.fn)
         return self._jitted(*args)
 
 

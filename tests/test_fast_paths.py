@@ -123,6 +123,32 @@ def test_poses_written_in_one_compiled_pass_are_the_blockwise_ones(seed):
     np.testing.assert_array_equal(compiled, blockwise)
 
 
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 10_000), st.booleans())
+def test_poses_slerped_and_written_in_one_compiled_pass_are_the_blockwise_ones(seed, nearly_same):
+    """The compiled Slerp-and-matrix pass (from COMPILED_FROM targets on) gives the numbers of
+    orient + poses_from in blocks, to the bit; also for key orientations a hair apart (the
+    normalised linear branch)."""
+    from cadpath.path import orientation
+
+    rng = np.random.default_rng(seed)
+    quats = [_random_quat(rng) for _ in range(3)]
+    if nearly_same:
+        quats[1] = quats[0] + 1e-9 * rng.normal(size=4)
+        quats[1] /= np.linalg.norm(quats[1])
+    a, mid, b = np.array([0.0, 0.0, 0.0]), np.array([0.3, 0.2, 0.0]), np.array([0.6, 0.0, 0.1])
+    path = Path([ArcSegment([a, mid, b], orientations=quats, step=float(rng.uniform(5e-6, 8e-6)))])
+    compiled = path.discretize(process=False)
+    assert len(compiled) > orientation.COMPILED_FROM
+    saved = orientation.COMPILED_FROM
+    orientation.COMPILED_FROM = 10**12
+    try:
+        blockwise = path.discretize(process=False)
+    finally:
+        orientation.COMPILED_FROM = saved
+    np.testing.assert_array_equal(compiled.poses, blockwise.poses)
+
+
 def test_a_long_segment_is_oriented_in_blocks_with_the_same_result():
     seg = ArcSegment(
         [[0.0, 0.0, 0.0], [0.3, 0.3, 0.0], [0.6, 0.0, 0.1]],

@@ -84,15 +84,23 @@ def slerp_pair(a: FloatArray, b: FloatArray, t: FloatArray) -> FloatArray:
     Returns:
         ``wxyz`` unit quaternions, shape (M, 4).
     """
+    a, b, theta, inv, small = slerp_params(a, b)
+    if small:
+        q = np.multiply.outer(1.0 - t, a) + np.multiply.outer(t, b)
+        return q / np.linalg.norm(q, axis=1, keepdims=True)
+    return np.multiply.outer(np.sin((1.0 - t) * theta) * inv, a) + np.multiply.outer(np.sin(t * theta) * inv, b)
+
+
+def slerp_params(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray, float, float, bool]:
+    """What :func:`slerp_pair` computes once per pair: ``(a, b on a's side, angle [rad], 1 /
+    sin(angle), below 1e-6 rad: normalised linear interpolation)``."""
     dot = float(a @ b)
     if dot < 0.0:
         b, dot = -b, -dot
     theta = float(np.arccos(min(dot, 1.0)))
     if theta < _SMALL_ANGLE:
-        q = np.multiply.outer(1.0 - t, a) + np.multiply.outer(t, b)
-        return q / np.linalg.norm(q, axis=1, keepdims=True)
-    inv = 1.0 / np.sin(theta)
-    return np.multiply.outer(np.sin((1.0 - t) * theta) * inv, a) + np.multiply.outer(np.sin(t * theta) * inv, b)
+        return a, b, theta, 0.0, True
+    return a, b, theta, float(1.0 / np.sin(theta)), False
 
 
 def _weighted(a: FloatArray, b: FloatArray, theta: FloatArray, t: FloatArray) -> FloatArray:

@@ -11,8 +11,9 @@ from numpy.typing import NDArray
 
 from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, _show
+from cadpath.compiled import Compiled, prange
 from cadpath.errors import GeometryError
-from cadpath.path.orientation import poses_from, quaternions_from_matrices, slerp_pair
+from cadpath.path.orientation import poses_from, quaternions_from_matrices, slerp_pair, slerp_params
 from cadpath.path.segments import Sample, Segment
 
 #: Targets oriented at a time while a path is discretized (keeps the temporaries in cache).
@@ -106,6 +107,105 @@ def orient(quaternions: FloatArray, key_s: FloatArray, s: FloatArray) -> FloatAr
     return out
 
 
+def oriented_poses(
+    quaternions: FloatArray, key_s: FloatArray, s: FloatArray, positions: FloatArray, out: FloatArray, first: int = 0
+) -> None:
+    """Poses of one segment's targets ``first:`` written into ``out[first:]`` (``out`` (N, 4, 4),
+    its rows before ``first`` untouched): Slerp between the key orientations (:func:`orient`),
+    then each quaternion's matrix (:func:`~cadpath.path.orientation.poses_from`).
+
+    From :data:`~cadpath.path.orientation.COMPILED_FROM` targets on, in one compiled pass per
+    key interval that writes each pose as its quaternion is made (the same arithmetic, so the
+    same numbers); below it, in blocks through small temporaries.
+    """
+    from cadpath.path import orientation
+
+    n = len(s)
+    if n - first >= orientation.COMPILED_FROM and out.flags.c_contiguous:
+        bounds = np.array([0, *np.searchsorted(s, key_s[1:-1], side="right").tolist(), n], dtype=np.int64)
+        params = [slerp_params(quaternions[k], quaternions[k + 1]) for k in range(len(key_s) - 1)]
+        a = np.array([p[0] for p in params]).reshape(-1, 4)
+        b = np.array([p[1] for p in params]).reshape(-1, 4)
+        theta = np.array([p[2] for p in params], dtype=np.float64)
+        inv = np.array([p[3] for p in params], dtype=np.float64)
+        small = np.array([p[4] for p in params], dtype=np.bool_)
+        _ORIENTED(
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(s, dtype=np.float64),
+            np.ascontiguousarray(key_s, dtype=np.float64),
+            bounds,
+            a,
+            b,
+            theta,
+            inv,
+            small,
+            first,
+            out,
+        )
+        return
+    for lo in range(first, n, _BLOCK):
+        hi = min(n, lo + _BLOCK)
+        poses_from(positions[lo:hi], orient(quaternions, key_s, s[lo:hi]), out=out[lo:hi])
+
+
+def _oriented(
+    positions: FloatArray,
+    s: FloatArray,
+    key_s: FloatArray,
+    bounds: NDArray[np.int64],
+    a: FloatArray,
+    b: FloatArray,
+    theta: FloatArray,
+    inv: FloatArray,
+    small: NDArray[np.bool_],
+    first: int,
+    out: FloatArray,
+) -> None:
+    """:func:`orient` then :func:`~cadpath.path.orientation.poses_from`, target by target: the
+    Slerp of :func:`~cadpath.path.orientation.slerp_pair` with its per-pair values given."""
+    for k in range(len(key_s) - 1):
+        lo, hi = max(bounds[k], first), bounds[k + 1]
+        span = key_s[k + 1] - key_s[k]
+        for i in prange(lo, hi):
+            t = (s[i] - key_s[k]) / span
+            t = min(max(t, 0.0), 1.0)
+            if small[k]:
+                q0 = (1.0 - t) * a[k, 0] + t * b[k, 0]
+                q1 = (1.0 - t) * a[k, 1] + t * b[k, 1]
+                q2 = (1.0 - t) * a[k, 2] + t * b[k, 2]
+                q3 = (1.0 - t) * a[k, 3] + t * b[k, 3]
+                norm = np.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+                w, x, y, z = q0 / norm, q1 / norm, q2 / norm, q3 / norm
+            else:
+                w0 = np.sin((1.0 - t) * theta[k]) * inv[k]
+                w1 = np.sin(t * theta[k]) * inv[k]
+                w = w0 * a[k, 0] + w1 * b[k, 0]
+                x = w0 * a[k, 1] + w1 * b[k, 1]
+                y = w0 * a[k, 2] + w1 * b[k, 2]
+                z = w0 * a[k, 3] + w1 * b[k, 3]
+            xx, yy, zz = x * x, y * y, z * z
+            xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+            out[i, 0, 0] = 1.0 - 2.0 * (yy + zz)
+            out[i, 0, 1] = 2.0 * (xy - wz)
+            out[i, 0, 2] = 2.0 * (xz + wy)
+            out[i, 1, 0] = 2.0 * (xy + wz)
+            out[i, 1, 1] = 1.0 - 2.0 * (xx + zz)
+            out[i, 1, 2] = 2.0 * (yz - wx)
+            out[i, 2, 0] = 2.0 * (xz - wy)
+            out[i, 2, 1] = 2.0 * (yz + wx)
+            out[i, 2, 2] = 1.0 - 2.0 * (xx + yy)
+            out[i, 0, 3] = positions[i, 0]
+            out[i, 1, 3] = positions[i, 1]
+            out[i, 2, 3] = positions[i, 2]
+            out[i, 3, 0] = 0.0
+            out[i, 3, 1] = 0.0
+            out[i, 3, 2] = 0.0
+            out[i, 3, 3] = 1.0
+
+
+_ORIENTED = Compiled(_oriented, parallel=True)
+
+
 @dataclass(frozen=True, eq=False)
 class Path:
     """A continuous sequence of segments: segment i ends where segment i + 1 starts."""
@@ -155,10 +255,9 @@ class Path:
             sample = held
             first = 0 if i == 0 else 1
             n = len(sample.s) - first
-            for lo in range(first, len(sample.s), _BLOCK):
-                hi = min(len(sample.s), lo + _BLOCK)
-                q = orient(seg.orientations, sample.key_s, sample.s[lo:hi])
-                poses_from(sample.positions[lo:hi], q, out=poses[at + lo - first : at + hi - first])
+            oriented_poses(
+                seg.orientations, sample.key_s, sample.s, sample.positions, poses[at - first : at + n], first
+            )
             np.add(sample.s[first:], offset, out=s_all[at : at + n])
             seg_ids[at : at + n] = i
             chords[c_at : c_at + len(sample.chord_error)] = sample.chord_error
@@ -199,9 +298,7 @@ def piece_of(seg: Segment) -> Piece:
     """A segment's :class:`Piece`: sampled and oriented as :meth:`Path.discretize` does it."""
     sample = seg.sample()
     poses = np.empty((len(sample.s), 4, 4))
-    for lo in range(0, len(sample.s), _BLOCK):
-        hi = min(len(sample.s), lo + _BLOCK)
-        poses_from(sample.positions[lo:hi], orient(seg.orientations, sample.key_s, sample.s[lo:hi]), out=poses[lo:hi])
+    oriented_poses(seg.orientations, sample.key_s, sample.s, sample.positions, poses)
     return Piece(_readonly(poses), _readonly(np.asarray(sample.s)), _readonly(np.asarray(sample.chord_error)))
 
 
