@@ -131,14 +131,14 @@ class NagataCurve:
                 break
         return eta
 
-    def chord_errors(self, eta: FloatArray) -> FloatArray:
+    def chord_errors(self, eta: FloatArray, points: FloatArray | None = None) -> FloatArray:
         """Largest distance of the curve from each straight move between targets, shape (N - 1,) [m].
 
         Between eta_a and eta_b the quadratic minus its chord is ``c (eta - eta_a)(eta - eta_b)``,
         a vector along c; its distance from the chord's line is the part of c across the chord,
         ``|c_perp| (eta - eta_a)(eta_b - eta)``, largest at the middle: ``|c_perp| (eta_b - eta_a)^2 / 4``.
         """
-        pts = self.point(eta)
+        pts = self.point(eta) if points is None else points  # ``points``: P(eta), already made
         chord = np.diff(pts, axis=0)
         length = np.linalg.norm(chord, axis=1, keepdims=True)
         u = chord / np.where(length > 0, length, 1.0)
@@ -244,8 +244,9 @@ def nagata_phase(
             s = curve.arc_length(eta)
             s[0] = 0.0
     points = curve.point(eta)
+    errors = curve.chord_errors(eta, points)  # of P(eta) itself, before its ends are made exact
     points[0], points[-1] = curve.p1, curve.p2
-    return points, s, curve.chord_errors(eta)
+    return points, s, errors
 
 
 def nagata_positions(
