@@ -13,8 +13,8 @@ Run: ``python benchmarks/bench_editor.py [--edits N] [--no-browser]``.
    against the same edit with every segment built, oriented and measured again (the earlier code,
    before pieces and deviations were kept per segment). Goals: 100 ms and 300 ms.
 2. The demo's first rendered frame in headless Debian Chromium with software WebGL: from opening
-   the page to the first frame with the cell drawn. Goal: 3 s. The baseline is the first frame of
-   an empty viser server in the same browser.
+   the page to the first frame with the cell drawn, best of 6 interleaved with the baseline: the
+   first frame of an empty viser server in the same browser. Goal: within 1.2x of it.
 """
 
 from __future__ import annotations
@@ -173,14 +173,20 @@ def main() -> None:
     studio = Studio(StudioState.open(folder / "project.json"), port=free_port())
     empty = viser.ViserServer(host="127.0.0.1", port=free_port())
     try:
-        ours = min(first_frame(f"http://127.0.0.1:{studio.server.get_port()}", "/cell/workpiece") for _ in range(3))
-        blank = min(first_frame(f"http://127.0.0.1:{empty.get_port()}", None) for _ in range(3))
+        runs = [
+            (
+                first_frame(f"http://127.0.0.1:{studio.server.get_port()}", "/cell/workpiece"),
+                first_frame(f"http://127.0.0.1:{empty.get_port()}", None),
+            )
+            for _ in range(6)
+        ]  # fmt: skip  (interleaved: the machine's load falls on both)
+        ours, blank = min(r[0] for r in runs), min(r[1] for r in runs)
     finally:
         studio.server.stop()
         empty.stop()
     print(
-        f"demo first rendered frame (headless Chromium, software WebGL): {ours:.2f} s "
-        f"(goal 3 s, {'met' if ours < 3.0 else 'NOT met'}); empty viser server {blank:.2f} s; ratio {ours / blank:.2f}x"
+        f"demo first rendered frame (headless Chromium, software WebGL): {ours:.2f} s; empty viser server "
+        f"{blank:.2f} s; ratio {ours / blank:.2f}x (goal <= 1.2x: {'met' if ours <= 1.2 * blank else 'NOT met'})"
     )
 
 

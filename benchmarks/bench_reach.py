@@ -108,7 +108,11 @@ def main() -> None:
     print(
         f"cadpath check, no collisions:   {t_plain * 1e3:8.1f} ms  {t_plain / n * us:8.2f} us/target (best of {args.repeat})"
     )
-    print(f"cadpath check, with collisions: {t_coll * 1e3:8.1f} ms  {t_coll / n * us:8.2f} us/target")
+    per = t_coll / n * us
+    print(
+        f"cadpath check, with collisions: {t_coll * 1e3:8.1f} ms  {per:8.2f} us/target "
+        f"(goal <= 10 us at 10^4 targets: {'met' if per <= 10.0 else 'NOT met'})"
+    )
     print(
         f"  the same without the broad phase: {t_narrow * 1e3:8.1f} ms  {t_narrow / n * us:8.2f} us/target "
         f"(verdicts identical; broad phase {t_narrow / t_coll:.2f}x faster)"

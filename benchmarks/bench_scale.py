@@ -93,6 +93,11 @@ def bench_discretize(max_exp: int) -> None:
         print(
             f"{count:>10} {ours_t:>8.3f} {old_t:>8.3f} {floor_t:>8.3f} {ours_t / floor_t:>7.2f} "
             f"{peak / count:>8.0f} {peak / size:>8.2f} {old_peak / size:>12.2f}"
+            + (
+                f"  goal within 4x of the numpy write: {'met' if ours_t <= 4 * floor_t else 'NOT met'}"
+                if e >= 6
+                else ""
+            )
         )
 
 
