@@ -292,7 +292,19 @@ class Robot:
         """The wrist, elbow and shoulder measures over their thresholds, shape (3, ...)."""
         from cadpath.robot.structure import singularity_ratios
 
-        return singularity_ratios(self.kinematics, q, options)
+        q = np.asarray(q)
+        if q.ndim != 2 or len(q) < 4 * _MIN_CHUNK * _WORKERS:
+            return singularity_ratios(self.kinematics, q, options)
+        # many configurations: in blocks on the IK's threads (numpy releases the GIL in its loops)
+        out = np.empty((3, len(q)))
+        edges = np.linspace(0, len(q), 2 * _WORKERS + 1).astype(np.int64)
+
+        def block(k: int) -> None:
+            a, b = edges[k], edges[k + 1]
+            out[:, a:b] = singularity_ratios(self.kinematics, q[a:b], options)
+
+        list(_executor().map(block, range(len(edges) - 1)))
+        return out
 
     def shoulder_offset(self, q: FloatArray) -> FloatArray:
         """The shoulder measure [m]: zero with the wrist over the base axis."""
