@@ -82,6 +82,11 @@ def bench_discretize(max_exp: int) -> None:
         n = 10**e
         path = build(n)
         repeat = 3 if e < 7 else 1
+        # once each first: the compiled pass's loading, and this machine's first touch of fresh
+        # memory (slow on a virtual machine), fall on no one's timing
+        path.discretize(process=False)
+        old_discretize(path)
+        numpy_write(n)
         ours_t = best_of(lambda path=path: path.discretize(process=False), repeat)
         old_t = best_of(lambda path=path: old_discretize(path), repeat)
         floor_t = best_of(lambda n=n: numpy_write(n), repeat)

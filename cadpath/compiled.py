@@ -17,6 +17,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+#: From this many elements on, the library's element-wise passes run compiled (below it, the first
+#: call's loading would cost more than it saves; both give the same numbers).
+FROM = 50_000
+
 
 def prange(*args: int) -> range:
     """``range`` in Python; the compiled loop's ``numba.prange`` (see the module)."""
@@ -43,4 +47,4 @@ class Compiled:
         return self._jitted(*args)
 
 
-__all__ = ["Compiled", "prange"]
+__all__ = ["FROM", "Compiled", "prange"]

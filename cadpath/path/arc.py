@@ -13,6 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from cadpath.checks import FloatArray, as_point, check_spacing, check_step, check_tolerance
+from cadpath.compiled import FROM as COMPILED_FROM
+from cadpath.compiled import Compiled, prange
 from cadpath.path.circle import Circle, circle_from_points
 from cadpath.path.spacing import positions, uniform_count, uniform_positions
 
@@ -50,6 +52,17 @@ def sagitta(radius: float, angle: FloatArray) -> FloatArray:
     return radius * (1.0 - np.cos(np.asarray(angle) / 2.0))
 
 
+def _circle(phi: FloatArray, centre: FloatArray, r: float, x: FloatArray, y: FloatArray, out: FloatArray) -> None:
+    """``centre + r (cos(phi) x + sin(phi) y)`` target by target (eq. 10), into ``out`` (N, 3)."""
+    for i in prange(len(phi)):
+        c, s = np.cos(phi[i]), np.sin(phi[i])
+        for j in range(3):
+            out[i, j] = centre[j] + r * (c * x[j] + s * y[j])
+
+
+_CIRCLE = Compiled(_circle, parallel=True)
+
+
 def arc_positions(
     p1: FloatArray, p2: FloatArray, p3: FloatArray, step: float, spacing: str, tolerance: float | None = None
 ) -> tuple[FloatArray, FloatArray, ArcGeometry]:
@@ -73,7 +86,11 @@ def arc_positions(
             n = max(int(np.ceil(geo.sweep / theta - 1e-9)), uniform_count(length, step))
             s = uniform_positions(length, length / n * (1 + 1e-12), what)
     phi = s / r  # eq. 8-10: theta_inc * i
-    points = geo.circle.centre + r * (np.cos(phi)[:, None] * geo.x + np.sin(phi)[:, None] * geo.y)
+    if len(phi) >= COMPILED_FROM:  # the same arithmetic in one compiled pass
+        points = np.empty((len(phi), 3))
+        _CIRCLE(phi, geo.circle.centre, r, geo.x, geo.y, points)
+    else:
+        points = geo.circle.centre + r * (np.cos(phi)[:, None] * geo.x + np.sin(phi)[:, None] * geo.y)
     points[0], points[-1] = p1, p3
     return points, s, geo
 

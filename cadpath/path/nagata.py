@@ -38,6 +38,8 @@ from cadpath.checks import (
     check_tolerance,
     distinct,
 )
+from cadpath.compiled import FROM as COMPILED_FROM
+from cadpath.compiled import Compiled, prange
 from cadpath.errors import GeometryError
 from cadpath.path.arc import arc_geometry
 from cadpath.path.spacing import uniform_count
@@ -46,6 +48,17 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 _PANELS = 32
 _GL3_X = float(np.sqrt(3.0 / 5.0))
 _GL3_W0, _GL3_W1 = 8.0 / 9.0, 5.0 / 9.0
+
+
+def _points(eta: FloatArray, p1: FloatArray, tm: FloatArray, c: FloatArray, out: FloatArray) -> None:
+    """``p1 + tm eta + c eta eta`` target by target (eq. 16 with ``tm = d - c``), into ``out`` (N, 3)."""
+    for i in prange(len(eta)):
+        e = eta[i]
+        for j in range(3):
+            out[i, j] = p1[j] + tm[j] * e + c[j] * e * e
+
+
+_POINTS = Compiled(_points, parallel=True)
 
 
 def _coefficient(d: FloatArray, n1: FloatArray, n2: FloatArray) -> FloatArray:
@@ -87,6 +100,10 @@ class NagataCurve:
 
     def point(self, eta: FloatArray) -> FloatArray:
         """P(eta), shape (N, 3) [m], for eta of shape (N,)."""
+        if len(eta) >= COMPILED_FROM:  # the same arithmetic in one compiled pass
+            out = np.empty((len(eta), 3))
+            _POINTS(np.ascontiguousarray(eta, dtype=np.float64), self.p1, self.d - self.c, self.c, out)
+            return out
         e = eta[:, None]
         return self.p1 + (self.d - self.c) * e + self.c * e * e
 

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from cadpath import tolerances as tol
 from cadpath.checks import FloatArray, _show, as_array, to_float_array
-from cadpath.compiled import Compiled, prange
+from cadpath.compiled import FROM, Compiled, prange
 from cadpath.errors import GeometryError
 
 _SMALL_ANGLE = 1e-6
@@ -175,8 +175,8 @@ def poses_from(positions: FloatArray, quaternions: FloatArray, out: FloatArray |
 
 
 #: From this many poses on, :func:`poses_from` writes them in one compiled pass (the same
-#: arithmetic; below it the first call's compilation would cost more than it saves).
-COMPILED_FROM = 50_000
+#: arithmetic; below it the first call's loading would cost more than it saves).
+COMPILED_FROM = FROM
 
 
 def _poses(positions: FloatArray, quaternions: FloatArray, out: FloatArray) -> None:
