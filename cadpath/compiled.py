@@ -14,6 +14,7 @@ A loop that may run on several cores iterates over ``prange(n)`` (a global of it
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -27,14 +28,31 @@ def prange(*args: int) -> range:
     return range(*args)
 
 
+#: One compiled parallel loop at a time: each already uses every core, and numba's simplest
+#: threading layer (the one left when neither TBB nor OpenMP loads) aborts the process when two
+#: threads launch parallel loops at once (a studio search beside an edit, say).
+_PARALLEL = threading.Lock()
+
+
 class Compiled:
     """``fn`` compiled on its first call (``parallel``: its ``prange`` loops on every core)."""
 
     def __init__(self, fn: Callable[..., Any], *, parallel: bool = False) -> None:
         self.fn, self.parallel = fn, parallel
         self._jitted: Callable[..., Any] | None = None
+        self._compiling = threading.Lock()
 
     def __call__(self, *args: Any) -> Any:
+        if self._jitted is None:
+            with self._compiling:
+                self._compile()
+        assert self._jitted is not None
+        if self.parallel:
+            with _PARALLEL:
+                return self._jitted(*args)
+        return self._jitted(*args)
+
+    def _compile(self) -> None:
         if self._jitted is None:
             import numba
 
@@ -44,7 +62,6 @@ class Compiled:
                 self._jitted = numba.njit(cache=True, nogil=True, parallel=self.parallel)(self.fn)
             except RuntimeError:  # nowhere to keep the machine code (a read-only install): compile each run
                 self._jitted = numba.njit(nogil=True, parallel=self.parallel)(self.fn)
-        return self._jitted(*args)
 
 
 __all__ = ["FROM", "Compiled", "prange"]
