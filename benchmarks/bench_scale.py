@@ -81,7 +81,7 @@ def bench_discretize(max_exp: int) -> None:
     for e in range(3, max_exp + 1):
         n = 10**e
         path = build(n)
-        repeat = 3 if e < 7 else 1
+        repeat = 5 if e < 7 else 1
         # once each first: the compiled pass's loading, and this machine's first touch of fresh
         # memory (slow on a virtual machine), fall on no one's timing
         path.discretize(process=False)

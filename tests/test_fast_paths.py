@@ -152,25 +152,29 @@ def test_poses_slerped_and_written_in_one_compiled_pass_are_the_blockwise_ones(s
 @settings(max_examples=6, deadline=None)
 @given(st.integers(0, 10_000), st.sampled_from(["paper", "uniform"]))
 def test_long_arcs_and_nagata_curves_are_sampled_as_by_the_array_form(seed, spacing):
-    """Circle points (eq. 10) and Nagata points (eq. 16) in one compiled pass from FROM targets
-    on: the array form's numbers."""
+    """Line points (eq. 5), circle points (eq. 10), Nagata points (eq. 16) and arc lengths in one
+    compiled pass from FROM targets on: the array form's numbers."""
     from cadpath import compiled
-    from cadpath.path import arc, nagata
+    from cadpath.path import arc, linear, nagata
 
     rng = np.random.default_rng(seed)
     bend = float(rng.uniform(0.02, 0.1))
     points = [[0.0, 0.0, 0.0], [0.2, bend, 0.01], [0.4, 0.0, 0.0]]
-    step = float(rng.uniform(4e-6, 6e-6))
-    for cls in (ArcSegment, NagataSegment):
-        seg = cls(points, step=step, spacing=spacing)
+    step = float(rng.uniform(2e-6, 3e-6))  # each Nagata phase over FROM targets
+    for seg in (
+        LinearSegment([points[0], points[2]], step=step, spacing=spacing),
+        ArcSegment(points, step=step, spacing=spacing),
+        NagataSegment(points, step=step, spacing=spacing),
+    ):
         fast = seg.sample()
         assert len(fast.s) > compiled.FROM
-        arc.COMPILED_FROM = nagata.COMPILED_FROM = 10**12
+        arc.COMPILED_FROM = nagata.COMPILED_FROM = linear.COMPILED_FROM = 10**12
         try:
             plain = seg.sample()
         finally:
-            arc.COMPILED_FROM = nagata.COMPILED_FROM = compiled.FROM
+            arc.COMPILED_FROM = nagata.COMPILED_FROM = linear.COMPILED_FROM = compiled.FROM
         np.testing.assert_array_equal(fast.positions, plain.positions)
+        np.testing.assert_array_equal(fast.s, plain.s)
         np.testing.assert_array_equal(fast.chord_error, plain.chord_error)
 
 

@@ -4,8 +4,22 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from cadpath.checks import FloatArray, as_point, check_spacing, check_step, distinct
+from cadpath.compiled import FROM as COMPILED_FROM
+from cadpath.compiled import Compiled, prange
 from cadpath.path.spacing import positions
+
+
+def _line(s: FloatArray, p_a: FloatArray, direction: FloatArray, out: FloatArray) -> None:
+    """``p_a + s direction`` target by target (eq. 5), into ``out`` (N, 3)."""
+    for i in prange(len(s)):
+        for j in range(3):
+            out[i, j] = p_a[j] + s[i] * direction[j]
+
+
+_LINE = Compiled(_line, parallel=True)
 
 
 def linear_positions(p_a: FloatArray, p_b: FloatArray, step: float, spacing: str) -> tuple[FloatArray, FloatArray]:
@@ -17,7 +31,11 @@ def linear_positions(p_a: FloatArray, p_b: FloatArray, step: float, spacing: str
     length = distinct(p_a, p_b, "the linear segment's end points")
     s = positions(length, step, spacing, f"a linear segment of {length:.6g} m at step {step:.6g} m")
     direction = (p_b - p_a) / length
-    points = p_a + s[:, None] * direction
+    if len(s) >= COMPILED_FROM:  # the same arithmetic in one compiled pass
+        points = np.empty((len(s), 3))
+        _LINE(s, p_a, direction, points)
+    else:
+        points = p_a + s[:, None] * direction
     points[0], points[-1] = p_a, p_b
     return points, s
 

@@ -61,6 +61,24 @@ def _points(eta: FloatArray, p1: FloatArray, tm: FloatArray, c: FloatArray, out:
 _POINTS = Compiled(_points, parallel=True)
 
 
+def _short(lo: FloatArray, hi: FloatArray, coeffs: FloatArray, out: FloatArray) -> None:
+    """:meth:`NagataCurve._short_integral` interval by interval, into ``out`` (N,): ``coeffs`` holds
+    the speed's A, B, C and the 3-point rule's node and weights."""
+    qa, qb, qc, x3, w0, w1 = coeffs[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4], coeffs[5]
+    for i in prange(len(lo)):
+        half = 0.5 * (hi[i] - lo[i])
+        mid = lo[i] + half
+        off = half * x3
+        a, b, c = mid, mid - off, mid + off
+        sa = np.sqrt(max((qa * a + qb) * a + qc, 0.0))
+        sb = np.sqrt(max((qa * b + qb) * b + qc, 0.0))
+        sc = np.sqrt(max((qa * c + qb) * c + qc, 0.0))
+        out[i] = half * (w0 * sa + w1 * (sb + sc))
+
+
+_SHORT = Compiled(_short, parallel=True)
+
+
 def _coefficient(d: FloatArray, n1: FloatArray, n2: FloatArray) -> FloatArray:
     a = float(n1 @ n2)
     sin2 = float(np.sum(np.cross(n1, n2) ** 2))  # 1 - a^2, without cancellation
@@ -122,6 +140,11 @@ class NagataCurve:
 
     def _short_integral(self, lo: FloatArray, hi: FloatArray) -> FloatArray:
         """3-point Gauss-Legendre over short intervals (steps of at most 1/64)."""
+        if len(lo) >= COMPILED_FROM:  # the same arithmetic in one compiled pass
+            out = np.empty(len(lo))
+            coeffs = np.array([self._qa, self._qb, self._qc, _GL3_X, _GL3_W0, _GL3_W1])
+            _SHORT(np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64), coeffs, out)
+            return out
         half = 0.5 * (hi - lo)
         mid = lo + half
         off = half * _GL3_X
