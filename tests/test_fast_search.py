@@ -180,3 +180,21 @@ def test_the_ik_from_many_bases_is_each_placed_robots_ik(demo_paths):
         part = slice(p * len(poses), (p + 1) * len(poses))
         assert np.array_equal(sol.q[part], own.q) and np.array_equal(sol.valid[part], own.valid)
     assert sol.valid.any() and not sol.valid.all()
+
+
+def test_the_ik_of_poses_known_rigid_is_the_checked_ik(demo_paths):
+    """The rotation search's grid skips the rigid-pose check (its poses are turned checked targets):
+    the same solution as the checked call, and the checked call still refuses a scaled pose."""
+    from cadpath.errors import GeometryError
+    from cadpath.optimize import rotate_about_tool_z
+
+    robot, paths = demo_paths
+    poses = paths[0].poses
+    grid = np.radians(np.arange(-180.0, 180.0, 5.0))
+    turned = rotate_about_tool_z(np.repeat(poses, len(grid), axis=0), np.tile(grid, len(poses)))
+    fast, checked = robot.solve_ik_rigid(turned), robot.solve_ik(turned)
+    assert np.array_equal(fast.q, checked.q) and np.array_equal(fast.valid, checked.valid)
+    scaled = turned[:3].copy()
+    scaled[1, :3, :3] *= 1.01
+    with pytest.raises(GeometryError, match=r"T_world_tool\[1\] is not a rigid pose"):
+        robot.solve_ik(scaled)

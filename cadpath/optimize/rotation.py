@@ -146,7 +146,7 @@ def optimize_tool_rotation(
     step_limit = np.radians(max_angle_step_deg if max_angle_step_deg is not None else 2 * step_deg) + 1e-12
     rad = np.radians(grid)
     poses = rotate_about_tool_z(np.repeat(targets.poses, k, axis=0), np.tile(rad, n))
-    sol = robot.solve_ik(poses)
+    sol = robot.solve_ik_rigid(poses)  # the targets' poses turned about their own z: rigid
     q = sol.q.reshape(n, k, 8, 6)
     valid = sol.valid.reshape(n, k, 8)
     measure = np.zeros((n, k, 8))  # of the solved states only (the others are never weighed)

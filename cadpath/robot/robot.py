@@ -169,7 +169,14 @@ class Robot:
         """
         if verify not in ("batch", "pinocchio"):
             raise GeometryError(f"verify must be 'batch' or 'pinocchio', got {verify!r}")
-        poses = check_poses(T_world_tool, "T_world_tool")
+        return self.solve_ik_rigid(check_poses(T_world_tool, "T_world_tool"), verify=verify, q6_hint=q6_hint)
+
+    def solve_ik_rigid(self, poses: FloatArray, *, verify: str = "batch", q6_hint: float | None = None) -> IKSolution:
+        """:meth:`solve_ik` of poses (N, 4, 4) known to be rigid, not checked again: turned copies
+        of checked targets, say (the rotation search's grid, where the check would cost about a
+        tenth of the IK)."""
+        if verify not in ("batch", "pinocchio"):
+            raise GeometryError(f"verify must be 'batch' or 'pinocchio', got {verify!r}")
         n = len(poses)
         if verify != "batch" or n <= _MIN_CHUNK:
             return self._solve_ik(poses, verify, q6_hint)
