@@ -46,7 +46,7 @@ def best(repeat: int, run: Callable[[], object]) -> tuple[float, object]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=1000)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=7)
     args = parser.parse_args()
     project = Project.open(ROOT / "assets" / "demo" / "project.json")
     doc = project.doc.model_copy(deep=True)
