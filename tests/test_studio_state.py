@@ -545,37 +545,51 @@ def _in_thread(fn):  # type: ignore[no-untyped-def]
 
 
 def test_a_search_runs_off_the_document_one_at_a_time_and_can_be_cancelled(state):
+    import threading
     import time
 
     from tests.browser import wait_for
 
     seen: list[float] = []
+    held = threading.Event()  # the search waits at its first progress report until the test is done
+
+    def progress(what: str, done: float) -> None:
+        seen.append(done)
+        held.wait(120)
+
     t, out = _in_thread(
         lambda: state.analysis.place_base(
-            "seam", x=(-0.2, 0.2), y=(-0.2, 0.2), yaw_deg=(-180, 180), on_progress=lambda w, d: seen.append(d)
+            "seam", x=(-0.2, 0.2), y=(-0.2, 0.2), yaw_deg=(-180, 180), on_progress=progress
         )
     )
     wait_for(lambda: state.analysis.job is not None and seen, what="the search to start")
     # the document answers meanwhile: edits commit while the search runs
     took = []
-    while state.analysis.job is not None and len(took) < 20:
+    for k in range(20):
         start = time.monotonic()
         with state.lock:
-            state.station.set_robot(tcp=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.11 + 1e-3 * len(took)], [0, 0, 0, 1]])
+            state.station.set_robot(tcp=[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.11 + 1e-3 * k], [0, 0, 0, 1]])
         took.append(time.monotonic() - start)
-    assert took and float(np.median(took)) < 0.5, took
-    assert state.analysis.job is not None  # 20 quick edits take far less than the search
+    assert float(np.median(took)) < 0.5, took
+    assert state.analysis.job is not None  # still running: the edits did not wait for it
     with pytest.raises(StudioError, match="is running: wait for it, or cancel it"):
         state.analysis.optimize_rotation("seam")
+    held.set()
     t.join(300)
     # the edit changed the document the search ran on: its result is not kept
     assert isinstance(out.get("error"), StudioError) and "the document changed while" in str(out["error"])
     assert state.analysis.base_search is None and state.analysis.job is None
     assert seen == sorted(seen) and 0 < seen[-1] <= 1
-    # cancelled: stops at its next step
-    t, out = _in_thread(lambda: state.analysis.place_base("seam", x=(-0.2, 0.2), y=(-0.2, 0.2)))
+    # cancelled: stops at its next step (held at its first report until the cancel is asked)
+    second = threading.Event()
+    t, out = _in_thread(
+        lambda: state.analysis.place_base(
+            "seam", x=(-0.2, 0.2), y=(-0.2, 0.2), on_progress=lambda w, d: second.wait(120)
+        )
+    )
     wait_for(lambda: state.analysis.job is not None and state.analysis.job_done > 0, what="the second search")
     assert "base placement" in state.analysis.cancel_job()
+    second.set()
     t.join(300)
     assert "cancelled; nothing was kept" in str(out.get("error"))
     assert state.analysis.job is None and state.analysis.base_search is None
