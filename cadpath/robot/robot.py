@@ -11,6 +11,7 @@ and ``tool`` the TCP. ``T_world_tool = T_world_base @ T_base_flange(q) @ T_flang
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,6 +41,23 @@ def _executor() -> ThreadPoolExecutor:
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=_WORKERS, thread_name_prefix="cadpath-ik")
     return _POOL
+
+
+def _in_blocks(n: int, solve: Callable[[int, int], IKSolution]) -> IKSolution:
+    """``solve(a, b)`` of poses ``a:b`` in blocks written into one result: the temporaries stay a
+    block's size; numpy releases the GIL in its loops, so the blocks run in parallel threads."""
+    q = np.empty((n, 8, 6))
+    solved = np.empty((n, 8), dtype=bool)
+    in_limits = np.empty((n, 8), dtype=bool)
+    block = max(_MIN_CHUNK, min(_IK_BLOCK, -(-n // (2 * _WORKERS))))
+
+    def one(a: int) -> None:
+        b = min(n, a + block)
+        part = solve(a, b)
+        q[a:b], solved[a:b], in_limits[a:b] = part.q, part.solved, part.in_limits
+
+    list(_executor().map(one, range(0, n, block)))
+    return IKSolution(q, solved, in_limits)
 
 
 #: IK branches whose forward kinematics misses the pose by more than this are discarded [m, rad].
@@ -177,23 +195,9 @@ class Robot:
         tenth of the IK)."""
         if verify not in ("batch", "pinocchio"):
             raise GeometryError(f"verify must be 'batch' or 'pinocchio', got {verify!r}")
-        n = len(poses)
-        if verify != "batch" or n <= _MIN_CHUNK:
+        if verify != "batch" or len(poses) <= _MIN_CHUNK:
             return self._solve_ik(poses, verify, q6_hint)
-        # blocks of poses written into the result: the temporaries stay a block's size; numpy
-        # releases the GIL in its loops, so the blocks run in parallel threads
-        q = np.empty((n, 8, 6))
-        solved = np.empty((n, 8), dtype=bool)
-        in_limits = np.empty((n, 8), dtype=bool)
-        block = max(_MIN_CHUNK, min(_IK_BLOCK, -(-n // (2 * _WORKERS))))
-
-        def solve(a: int) -> None:
-            b = min(n, a + block)
-            part = self._solve_ik(poses[a:b], verify, q6_hint if a == 0 else None)
-            q[a:b], solved[a:b], in_limits[a:b] = part.q, part.solved, part.in_limits
-
-        list(_executor().map(solve, range(0, n, block)))
-        return IKSolution(q, solved, in_limits)
+        return _in_blocks(len(poses), lambda a, b: self._solve_ik(poses[a:b], verify, q6_hint if a == 0 else None))
 
     def solve_ik_from_bases(self, bases: FloatArray, T_world_tool: Any) -> IKSolution:
         """The IK of the same tool poses from several base placements, in one batch: shape
@@ -209,21 +213,9 @@ class Robot:
         bases = check_poses(bases, "bases")
         tcp_inv = invert_pose(self.tcp)
         flange = np.concatenate([invert_pose(b) @ poses @ tcp_inv for b in bases]) if len(bases) else poses[:0]
-        n = len(flange)
-        if n <= _MIN_CHUNK:
+        if len(flange) <= _MIN_CHUNK:
             return self._solve_flange(flange, "batch")
-        q = np.empty((n, 8, 6))
-        solved = np.empty((n, 8), dtype=bool)
-        in_limits = np.empty((n, 8), dtype=bool)
-        block = max(_MIN_CHUNK, min(_IK_BLOCK, -(-n // (2 * _WORKERS))))
-
-        def solve(a: int) -> None:
-            b = min(n, a + block)
-            part = self._solve_flange(flange[a:b], "batch")
-            q[a:b], solved[a:b], in_limits[a:b] = part.q, part.solved, part.in_limits
-
-        list(_executor().map(solve, range(0, n, block)))
-        return IKSolution(q, solved, in_limits)
+        return _in_blocks(len(flange), lambda a, b: self._solve_flange(flange[a:b], "batch"))
 
     def _solve_ik(self, poses: FloatArray, verify: str, q6_hint: float | None = None) -> IKSolution:
         return self._solve_flange(self.tool_to_flange_in_base(poses), verify, q6_hint)
