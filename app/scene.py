@@ -9,6 +9,7 @@ import viser
 
 from cadpath.path.orientation import quaternions_from_matrices, rotations_from_approach
 from cadpath.path.poses import approach_pose
+from cadpath.project.schema import segments_digest
 
 from .layers import Layer
 from .overlays import Overlays
@@ -209,20 +210,20 @@ class SceneView:
     def _draw_keys(self) -> None:
         """The selected path's key points, as one batch of spheres; a click on one selects it."""
         name = self.state.document.selected_path
-        keys: list[tuple[int, int]] = []
-        points: list[list[float]] = []
-        if name is not None:
-            for si, seg in enumerate(self.state.document.path(name).segments):
-                for ki, point in enumerate(seg.points):
-                    if si > 0 and ki == 0:
-                        continue  # a junction is drawn once, as the end of the previous segment
-                    keys.append((si, ki))
-                    points.append(point)
-        key = (name, str(points))
+        segments = self.state.document.path(name).segments if name is not None else []
+        key = (name, segments_digest(segments))  # the segments' content: their key points among it
         layer = self.layers["keys"]
         if layer.current(key):
             return
         nodes = layer.start(key)
+        keys: list[tuple[int, int]] = []
+        points: list[list[float]] = []
+        for si, seg in enumerate(segments):
+            for ki, point in enumerate(seg.points):
+                if si > 0 and ki == 0:
+                    continue  # a junction is drawn once, as the end of the previous segment
+                keys.append((si, ki))
+                points.append(point)
         if not points:
             return
         sphere = _sphere()

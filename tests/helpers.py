@@ -30,3 +30,19 @@ def random_arc(rng: np.random.Generator, max_sweep: float = 2 * np.pi * 0.97) ->
     local = np.stack([np.cos(angles), np.sin(angles), np.zeros(3)], axis=1) * radius
     pts = centre + local @ rot.T
     return centre, np.array(radius), rot, pts[0], pts[1], pts[2], angles
+
+
+def long_seam(doc, segments: int):
+    """The demo document's first path (its seam) cut into ``segments`` straight segments along its
+    first segment's chord, in place; returns that chord's ends (a, b)."""
+    seam = doc.paths[0]
+    first = seam.segments[0]
+    a, b = np.asarray(first.points[0]), np.asarray(first.points[-1])
+    pieces = []
+    for k in range(segments):
+        seg = first.model_copy(deep=True)
+        seg.kind, seg.orientations = "linear", [first.orientations[0]]
+        seg.points = [(a + (b - a) * k / segments).tolist(), (a + (b - a) * (k + 1) / segments).tolist()]
+        pieces.append(seg)
+    seam.segments = pieces
+    return a, b

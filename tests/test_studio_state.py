@@ -11,6 +11,8 @@ from cadpath.studio.state.studio_state import MAX_UPLOAD
 from cadpath.errors import CadpathError
 from cadpath.project import read_project
 
+from .helpers import long_seam
+
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "assets" / "demo"
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -607,20 +609,13 @@ def test_moving_one_key_point_of_a_long_path_derives_what_a_fresh_project_derive
     from cadpath.studio.state.results import _derive
 
     from cadpath.project import Project, dump_project
+    from cadpath.reach import check_reachability
 
     shutil.copytree(DEMO, tmp_path / "demo")
     project = Project.open(tmp_path / "demo" / "project.json")
     doc = project.doc.model_copy(deep=True)
+    a, b = long_seam(doc, 60)
     seam = doc.paths[0]
-    first = seam.segments[0]
-    a, b = np.asarray(first.points[0]), np.asarray(first.points[-1])
-    pieces = []
-    for k in range(60):
-        seg = first.model_copy(deep=True)
-        seg.kind, seg.orientations = "linear", [first.orientations[0]]
-        seg.points = [(a + (b - a) * k / 60).tolist(), (a + (b - a) * (k + 1) / 60).tolist()]
-        pieces.append(seg)
-    seam.segments = pieces
     (tmp_path / "demo" / "long.json").write_text(dump_project(doc))
     state = StudioState.open(tmp_path / "demo" / "long.json")
     name = seam.name
@@ -638,6 +633,11 @@ def test_moving_one_key_point_of_a_long_path_derives_what_a_fresh_project_derive
         ):
             np.testing.assert_array_equal(x, y)
         assert np.max(got.deviation) < 1e-12  # straight segments: their targets on their lines
+        # the reachability check taking the last check's IK and verdicts: a check from scratch
+        robot, checker = state.results.robot()
+        kept, scratch = state.results.reach(name), check_reachability(robot, fresh.targets, cell=checker)
+        for field in ("q", "reason", "detail", "branch", "collision", "tip_depth", "singularity_ratio"):
+            np.testing.assert_array_equal(getattr(kept, field), getattr(scratch, field))
         state.document.undo()
         fresh = _derive(Project(state.doc, state.project.folder), name)
         np.testing.assert_array_equal(state.results.derived(name).targets.poses, fresh.targets.poses)

@@ -208,7 +208,7 @@ class Analysis:
         from cadpath.optimize import optimize_tool_rotation
 
         def gather() -> Any:
-            doc = self.document.edit(name)
+            doc = self.document.edit(name, segments=())
             path = path_in(doc, name)
             path.tool_rotation = None
             authored = self.document.project.derive(doc).targets(name)
@@ -294,7 +294,7 @@ class Analysis:
         if self.optimization is None:
             raise StudioError("run the optimisation first")
         name, result = self.optimization.path, self.optimization.result
-        doc = self.document.edit(name)
+        doc = self.document.edit(name, segments=())
         path_in(doc, name).tool_rotation = rotation_keys(result.targets.s, result.angles_deg)
         self.document.commit(doc, f"optimised tool rotation of {name}")
 

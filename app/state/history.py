@@ -15,14 +15,14 @@ import json
 import shutil
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path as FilePath
 from typing import Any, NamedTuple
 
 from cadpath.errors import CadpathError, StudioError
 from cadpath.project import Project, ProjectDoc, dump_project, parse_project, write_atomic
-from cadpath.project.schema import PathDoc, ProgramDoc, reference_problems
+from cadpath.project.schema import PathDoc, ProgramDoc, SegmentDoc, kept, reference_problems
 
 from .tabs import TabSession, tab_label
 
@@ -61,13 +61,30 @@ class Prepared(NamedTuple):
     adopt: list[Callable[[], None]]
 
 
-def _path_copy(path: PathDoc) -> PathDoc:
+def _path_copy(path: PathDoc, segments: Collection[int] | None = None) -> PathDoc:
+    """A copy of ``path`` to change: its fields, its segment list and the segments at the indices
+    ``segments`` (default: all) are copies; the other segments are shared with ``path``."""
+    copied = list(path.segments)
+    for i in range(len(copied)) if segments is None else segments:
+        if 0 <= i < len(copied):
+            copied[i] = copied[i].model_copy()
     return path.model_copy(
         update={
-            "segments": [s.model_copy() for s in path.segments],
+            "segments": copied,
             "tool_rotation": None if path.tool_rotation is None else [list(k) for k in path.tool_rotation],
         }
     )
+
+
+def _compact(seg: SegmentDoc) -> str:
+    return seg.model_dump_json(exclude_none=True)
+
+
+def _compact_path(path: PathDoc) -> str:
+    """The path's compact JSON, its segments' texts kept on them (an edit of a long path dumps the
+    segments it changed)."""
+    head = path.model_dump_json(exclude_none=True, exclude={"segments"})
+    return head[:-1] + ',"segments":[' + ",".join(kept(path.segments, "compact", _compact)) + "]}"
 
 
 def free_name(names: set[str], prefix: str) -> str:
@@ -129,7 +146,7 @@ class DocumentState:
         self.save_folder = None
         self.temporary_copy: FilePath | None = None
         """The temporary folder of a project opened as a copy (removed once the copy is saved)."""
-        self._path_json = TextOf(lambda p: p.model_dump_json(exclude_none=True))
+        self._path_json = TextOf(_compact_path)
         self.merge_key: Any = None
         """Set by a field for its commit: commits of one field that follow one another (within
         :data:`MERGE_WINDOW`, nothing else between) are one undo step."""
@@ -193,30 +210,40 @@ class DocumentState:
         for listener in list(self.listeners):
             listener()
 
-    def edit(self, *paths: str) -> ProjectDoc:
+    def edit(self, *paths: str, segments: Collection[int] | None = None) -> ProjectDoc:
         """A copy of the document to change: cell, frames, robot and the named paths are copies,
         the other paths are shared with the current version (change only those named).
 
         The named paths' segments are copied one level deep: assign their fields (``seg.step =
-        ...``, ``seg.points = [...]``), never change their lists in place."""
+        ...``, ``seg.points = [...]``), never change their lists in place. ``segments``: copy only
+        the segments at these indices (an edit of a few segments of a long path); the others are
+        the current version's: replace, add or remove them, never assign their fields."""
         doc = self.doc
         return doc.model_copy(
             update={
                 "cell": [c.model_copy(deep=True) for c in doc.cell],
                 "frames": [f.model_copy(deep=True) for f in doc.frames],
                 "robot": doc.robot.model_copy(deep=True),
-                "paths": [_path_copy(p) if p.name in paths else p for p in doc.paths],
+                "paths": [_path_copy(p, segments) if p.name in paths else p for p in doc.paths],
                 "program": doc.program.model_copy(deep=True) if doc.program is not None else None,
             }
         )
 
     def _checked(self, new_doc: ProjectDoc) -> ProjectDoc:
-        """``new_doc`` validated: the changed paths (not shared with the current version) in full,
-        cell, frames and robot, and the references between them."""
+        """``new_doc`` validated: cell, frames and robot, the changed paths (not shared with the
+        current version) with their changed segments, the references between them and the
+        targets the paths ask for. A path or segment shared with the current version was
+        validated when it was committed and is taken as it is."""
         shared = {id(p) for p in self.doc.paths}
-        changed = [p for p in new_doc.paths if id(p) not in shared]
-        head = new_doc.model_dump(mode="json", exclude={"paths", "program"})
-        head["paths"] = [p.model_dump(mode="json") for p in changed]
+        kept = {id(s) for p in self.doc.paths for s in p.segments}
+
+        def fresh(path: PathDoc) -> Any:  # pydantic takes the kept segments (instances) as they are
+            data = path.model_dump(mode="json", exclude={"segments"})
+            data["segments"] = [s if id(s) in kept else s.model_dump(mode="json") for s in path.segments]
+            return data
+
+        head: dict[str, Any] = new_doc.model_dump(mode="json", exclude={"paths", "program"})
+        head["paths"] = [p if id(p) in shared else fresh(p) for p in new_doc.paths]
         valid = parse_project(head, "the edited project")
         program = None
         if new_doc.program is not None:  # its references to the paths are checked below, against them all
@@ -224,15 +251,13 @@ class DocumentState:
                 program = ProgramDoc.model_validate(new_doc.program.model_dump(mode="json"))
             except ValueError as err:
                 raise StudioError(f"the program: {err}") from None
-        fresh = iter(valid.paths)
-        paths = [next(fresh) if id(p) not in shared else p for p in new_doc.paths]
         doc = ProjectDoc.model_construct(
             format=valid.format,
             version=valid.version,
             cell=valid.cell,
             frames=valid.frames,
             robot=valid.robot,
-            paths=paths,
+            paths=valid.paths,
             program=program,
         )
         problems = reference_problems(doc)

@@ -260,7 +260,7 @@ class Picking:
             self.station.new_path()
         name = self.document.build_path()
         assert name is not None
-        doc = self.document.edit(name)
+        doc = self.document.edit(name, segments=())  # a segment added: the others shared
         path = path_in(doc, name)
         points = [p.point for p in picks]
         normals = [p.normal for p in picks]
@@ -337,7 +337,7 @@ class Picking:
                     "pick an edge that touches the path's end, or start a new path"
                 )
             reverse = gaps[1] < gaps[0]
-        doc = self.document.edit(name)
+        doc = self.document.edit(name, segments=())
         path_in(doc, name).segments.append(self._edge_doc(pick.part, index, face, reverse))
         try:
             self.document.commit(doc, f"add edge {index}")

@@ -7,6 +7,7 @@ path only, renaming or re-framing a path re-derives nothing, and undo finds the 
 
 from __future__ import annotations
 
+import json
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,7 +22,7 @@ from cadpath.path.deviation import segment_deviation
 from cadpath.path.kinds import kind_of
 from cadpath.path.targets import Targets
 from cadpath.project import Project
-from cadpath.project.schema import PathDoc
+from cadpath.project.schema import PathDoc, segments_digest
 
 from .history import DocumentState, StudioError, TextOf
 
@@ -73,8 +74,11 @@ class Results:
         self.document = document
         self._derived = LRU()
         self._reach = LRU()
-        self._content = TextOf(lambda p: p.model_dump_json(include={"segments", "tool_rotation"}), 4 * CACHE_SIZE)
+        self._content = TextOf(lambda p: json.dumps(p.tool_rotation) + segments_digest(p.segments), 4 * CACHE_SIZE)
         self._robot: tuple[str, Any, Any] | None = None
+        self._memos: dict[str, Any] = {}
+        """Per path name, its last reachability check (:class:`cadpath.reach.ReachMemo`): the next
+        check of an edited long path takes the unchanged IK and collision verdicts from it."""
         self._station_memo: tuple[str, dict[bytes, Any]] = ("", {})
         self.derive_count = 0
         """How many times a path's results were computed (not found in the cache)."""
@@ -126,7 +130,7 @@ class Results:
 
     def reach(self, name: str, *, compute: bool = True) -> Any:
         """The reachability report of a path (cached); None if not computed and ``compute`` is False."""
-        from cadpath.reach import check_reachability
+        from cadpath.reach import ReachMemo, check_reachability
 
         d = self.derived(name)
         if d is None:
@@ -140,7 +144,10 @@ class Results:
         if found is not None or not compute:
             return found
         robot, checker = self.robot()
-        report = check_reachability(robot, d.targets, cell=checker, config=self.config or None)
+        if len(self._memos) > len(self.document.doc.paths) + 8:  # paths gone or renamed
+            self._memos.clear()
+        memo = self._memos.setdefault(name, ReachMemo())
+        report = check_reachability(robot, d.targets, cell=checker, config=self.config or None, memo=memo)
         self._reach.put(key, report)
         return report
 
@@ -216,35 +223,48 @@ class Results:
 
 #: Deviation of a library segment's own targets, per segment object (its first target or not,
 #: its target count): an edit of one segment of a long path measures only that one.
-_DEVIATION: WeakKeyDictionary[Any, tuple[tuple[bool, int], NDArray[np.float64]]] = WeakKeyDictionary()
+_DEVIATION: WeakKeyDictionary[Any, tuple[tuple[bool, int], str, NDArray[np.float64], NDArray[np.float64] | None]] = (
+    WeakKeyDictionary()
+)
 
 
 def _derive(project: Project, name: str) -> Derived:
     targets = project.targets(name)
     path = project.build_path(name)
-    dev = np.zeros(len(targets))
     pct = np.zeros(len(targets))
     kinds = []
-    bounds = np.searchsorted(targets.segment, np.arange(len(path.segments) + 1))
+    bounds = np.searchsorted(targets.segment, np.arange(len(path.segments) + 1)).tolist()
     docs = project.path_doc(name).segments
     owner = project.segment_owner(name)
+    parts: list[NDArray[np.float64]] = []
     for i, seg in enumerate(path.segments):
-        idx = slice(int(bounds[i]), int(bounds[i + 1]))
-        kinds.append(kind_of(seg.kind, len(seg.points), getattr(seg, "normals", None) is not None).mode)
+        a, b = bounds[i], bounds[i + 1]
         # a segment's own targets (not projected onto the cell) measure the same every time: the
         # project keeps the segment object while its content is unchanged
         own = docs[owner[i]].projection in (None, "none")
-        key = (i == 0, idx.stop - idx.start)
+        key = (i == 0, b - a)
         kept = _DEVIATION.get(seg) if own else None
-        d = kept[1] if kept is not None and kept[0] == key else segment_deviation(seg, targets.positions[idx])
-        if own and d is not None:
-            _DEVIATION[seg] = (key, d)
+        if kept is not None and kept[0] == key:
+            kinds.append(kept[1])
+            parts.append(kept[2])
+            if kept[3] is not None:
+                pct[a:b] = kept[3]
+            continue
+        kinds.append(kind_of(seg.kind, len(seg.points), getattr(seg, "normals", None) is not None).mode)
+        idx = slice(a, b)
+        d = segment_deviation(seg, targets.positions[idx])
+        share = None
         if d is None:  # a curve from surface normals stands for the surface: measure from it
             on_surface, _ = project.cell().surface_along(targets.positions[idx], targets.poses[idx, :3, 2])
             d = np.linalg.norm(targets.positions[idx] - on_surface, axis=1)
-        elif len(seg.points) == 3:
-            pct[idx] = 100.0 * d / circle_from_points(*seg.points).radius
-        dev[idx] = d
+        else:
+            if len(seg.points) == 3:
+                share = 100.0 * d / circle_from_points(*seg.points).radius
+                pct[idx] = share
+            if own:
+                _DEVIATION[seg] = (key, kinds[-1], d, share)
+        parts.append(d)
+    dev = np.concatenate(parts) if parts else np.zeros(0)
     chord = np.zeros(len(targets))
     if len(targets) > 1:
         err = targets.chord_error

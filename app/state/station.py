@@ -111,7 +111,7 @@ class Station:
         if new.strip() == old:
             return
         new = self._check_name("path", new, self.path_names())
-        doc = self.document.edit(old)
+        doc = self.document.edit(old, segments=())
         path_in(doc, old).name = new
         if doc.program is not None:  # the station's program goes on with it
             for item in doc.program.items:
@@ -169,12 +169,12 @@ class Station:
             raise StudioError(f"no frame named {frame!r} (frames: {known})")
         if self.document.path(name).frame == frame:
             return
-        doc = self.document.edit(name)
+        doc = self.document.edit(name, segments=())
         path_in(doc, name).frame = frame
         self.document.commit(doc, f"frame of {name}")
 
     def delete_last_segment(self, name: str) -> None:
-        doc = self.document.edit(name)
+        doc = self.document.edit(name, segments=())
         path = path_in(doc, name)
         if not path.segments:
             raise StudioError(f"path {name!r} has no segments")
@@ -196,7 +196,7 @@ class Station:
         if new.strip() == old:
             return
         new = self._check_name("frame", new, frames)
-        doc = self.document.edit(*[p.name for p in self.document.doc.paths if p.frame == old])
+        doc = self.document.edit(*[p.name for p in self.document.doc.paths if p.frame == old], segments=())
         next(f for f in doc.frames if f.name == old).name = new
         for p in doc.paths:
             if p.frame == old:
@@ -208,7 +208,7 @@ class Station:
         if name not in {f.name for f in self.document.doc.frames}:
             raise StudioError(f"no frame named {name!r}")
         users = [p.name for p in self.document.doc.paths if p.frame == name]
-        doc = self.document.edit(*users)
+        doc = self.document.edit(*users, segments=())
         doc.frames = [f for f in doc.frames if f.name != name]
         for p in doc.paths:
             if p.frame == name:
@@ -456,7 +456,7 @@ class Station:
         p = np.asarray(position, dtype=np.float64)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise StudioError(f"a key point needs three finite coordinates, got {position!r}")
-        doc = self.document.edit(name)
+        doc = self.document.edit(name, segments=range(segment - 1, segment + 2))  # it and its neighbours
         segs = path_in(doc, name).segments
         if not (0 <= segment < len(segs)) or not (0 <= index < len(segs[segment].points)):
             raise StudioError(f"path {name!r} has no key point {index} in segment {segment}")

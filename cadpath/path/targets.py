@@ -220,7 +220,12 @@ class Path:
         for i, seg in enumerate(segs):
             if not isinstance(seg, Segment):
                 raise GeometryError(f"path {self.name!r}: item {i} is {type(seg).__name__}, not a segment")
-        for i in range(len(segs) - 1):
+        wide: Any = ()
+        if len(segs) > 1:  # the junctions' gaps at once, then those near the limit one by one
+            ends = np.array([seg.end for seg in segs[:-1]], dtype=np.float64)
+            starts = np.array([seg.start for seg in segs[1:]], dtype=np.float64)
+            wide = np.flatnonzero(np.linalg.norm(starts - ends, axis=1) > tol.CONTINUITY * (1.0 - 1e-9))
+        for i in map(int, wide):
             gap = float(np.linalg.norm(segs[i + 1].start - segs[i].end))
             if gap > tol.CONTINUITY:
                 raise GeometryError(
@@ -305,23 +310,24 @@ def piece_of(seg: Segment) -> Piece:
 def join_pieces(pieces: Sequence[Piece], name: str = "path") -> Targets:
     """The path's targets from its segments' pieces, the junction targets not duplicated: the
     same numbers as :meth:`Path.discretize` without process angles."""
-    total = 0
-    for i, piece in enumerate(pieces):
-        total += len(piece.s) - (0 if i == 0 else 1)
-        _refuse_over_path(total, name, i)
-    poses, s_all, seg_ids, chords = _result(total)
-    at = c_at = 0
-    offset = 0.0
-    for i, piece in enumerate(pieces):
-        first = 0 if i == 0 else 1
-        n = len(piece.s) - first
-        poses[at : at + n] = piece.poses[first:]
-        np.add(piece.s[first:], offset, out=s_all[at : at + n])
-        seg_ids[at : at + n] = i
-        chords[c_at : c_at + len(piece.chord)] = piece.chord
-        c_at += len(piece.chord)
-        offset += float(piece.s[-1])
-        at += n
+    if not pieces:
+        raise GeometryError(f"path {name!r} has no segments; add at least one")
+    counts = np.fromiter((len(piece.s) for piece in pieces), dtype=np.int64, count=len(pieces))
+    counts[1:] -= 1
+    over = np.flatnonzero(np.cumsum(counts) > tol.MAX_TARGETS_PER_PATH)
+    if over.size:
+        _refuse_over_path(int(np.sum(counts[: over[0] + 1])), name, int(over[0]))
+    # each piece's arc length offset by the sum of the earlier pieces' lengths, summed in order
+    # (np.add.accumulate is sequential: the sums of a loop over the pieces, to the bit)
+    ends = np.fromiter((piece.s[-1] for piece in pieces), dtype=np.float64, count=len(pieces))
+    offsets = np.zeros(len(pieces))
+    np.cumsum(ends[:-1], out=offsets[1:])
+    rest = pieces[1:]
+    poses = np.concatenate([pieces[0].poses, *(p.poses[1:] for p in rest)])
+    s_all = np.concatenate([pieces[0].s, *(p.s[1:] for p in rest)])
+    s_all += np.repeat(offsets, counts)
+    seg_ids = np.repeat(np.arange(len(pieces), dtype=np.int64), counts)
+    chords = np.concatenate([piece.chord for piece in pieces])
     return Targets(_readonly(poses), _readonly(s_all), _readonly(seg_ids), _readonly(chords))
 
 

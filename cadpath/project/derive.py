@@ -18,7 +18,7 @@ from cadpath.path.orientation import rotations_from_approach
 from cadpath.path.segments import Segment
 from cadpath.path.targets import Path, Piece, Targets, join_pieces, piece_of, with_process_angles
 from cadpath.project.document import ProjectError, read_project, resolve_mesh, save_project
-from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc
+from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc, kept, segments_digest
 
 
 def segment_from_doc(seg: SegmentDoc) -> Segment:
@@ -182,16 +182,15 @@ class Project:
         return self._build(name)[1]
 
     def _segment_keys(self, doc: PathDoc) -> list[str]:
-        return [s.model_dump_json() for s in doc.segments]
+        return kept(doc.segments, "json", SegmentDoc.model_dump_json)  # SegmentDoc.content_key of each
 
-    def _build(self, name: str, keys: list[str] | None = None) -> tuple[Path, list[int]]:
+    def _build(self, name: str, keys: list[str] | None = None, digest: str | None = None) -> tuple[Path, list[int]]:
         doc = self.path_doc(name)
-        keys = self._segment_keys(doc) if keys is None else keys
-        key = doc.name + "\n" + "\n".join(keys)
+        key = doc.name + "\n" + (segments_digest(doc.segments) if digest is None else digest)
         if key not in self._paths:
             if len(self._paths) > 64:
                 self._paths.clear()
-            self._paths[key] = self._build_doc(doc, keys)
+            self._paths[key] = self._build_doc(doc, self._segment_keys(doc) if keys is None else keys)
         return self._paths[key]
 
     #: Segment documents whose library segments and pieces are kept (beyond it all are forgotten).
@@ -244,11 +243,12 @@ class Project:
     def targets(self, name: str) -> Targets:
         """World targets of a named path, with ``"orientation": "surface"`` segments applied."""
         doc = self.path_doc(name)
-        seg_keys = self._segment_keys(doc)
-        key = doc.model_dump_json(exclude={"segments"}) + "\n".join(seg_keys)
+        digest = segments_digest(doc.segments)
+        key = doc.model_dump_json(exclude={"segments"}) + digest
         if key in self._targets:
             return self._targets[key]
-        path, owner = self._build(name, seg_keys)
+        seg_keys = self._segment_keys(doc)
+        path, owner = self._build(name, seg_keys, digest)
         try:
             targets = join_pieces(self._path_pieces(doc, seg_keys), name)
             surface = [k for k, i in enumerate(owner) if doc.segments[i].orientation == "surface"]

@@ -36,7 +36,8 @@ def segment_targets(seg: Any) -> float:
     if seg.kind == "edge" or not seg.points:
         return 0.0
     pts = np.asarray(seg.points, dtype=np.float64)
-    chord = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    with np.errstate(over="ignore", invalid="ignore"):  # a length past 1e154 m: inf, refused by the budget
+        chord = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
     length, radius = chord, math.inf
     if len(pts) == 3:
         radius, sweep = _circle(pts)
@@ -57,8 +58,11 @@ def segment_targets(seg: Any) -> float:
 
 
 def path_targets(path: Any) -> float:
-    """The targets of one path document, estimated."""
-    return float(sum(segment_targets(s) for s in path.segments))
+    """The targets of one path document, estimated (each segment's estimate kept on it while it
+    is unchanged: :meth:`~cadpath.project.schema.SegmentDoc.memo`)."""
+    return float(
+        sum(s.memo("targets", segment_targets) if hasattr(s, "memo") else segment_targets(s) for s in path.segments)
+    )
 
 
 def budget_problems(doc: Any) -> list[str]:

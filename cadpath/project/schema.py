@@ -9,11 +9,13 @@ forbids unknown fields, so a typo is an error with the field's path rather than 
 
 from __future__ import annotations
 
+import hashlib
 import math
-from typing import TYPE_CHECKING, Annotated, Final, Literal
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Annotated, Any, Final, Literal, TypeVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from cadpath.limits import LEAD, SPIN, STEP, TILT, TOLERANCE
 from cadpath.options import Orientation, Projection, Spacing, ToolX, Units
@@ -131,8 +133,17 @@ else:  # the document kinds, from the segment classes (cadpath.path.kinds)
     SegmentKind = Literal[DOCUMENT_KINDS]
 
 
+_T = TypeVar("_T")
+
+
 class SegmentDoc(_Model):
-    """One path segment; see :mod:`cadpath.path.segments`."""
+    """One path segment; see :mod:`cadpath.path.segments`.
+
+    A segment document is changed by assigning its fields (``seg.step = 0.002``), which validates
+    the value; never change its lists in place. What is derived from its content (its JSON, its
+    estimated target count) is kept on it (:meth:`memo`) until a field is assigned, so a long
+    path's unchanged segments are not dumped or estimated again on every edit.
+    """
 
     kind: SegmentKind
     points: Annotated[list[Vec3], Field(max_length=3)] = Field(
@@ -169,6 +180,41 @@ class SegmentDoc(_Model):
     )
 
     _finite = field_validator("points", "normals", "orientations")(lambda v: v if v is None else _check_finite(v))
+    _memo: dict[str, Any] = PrivateAttr(default_factory=dict)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        super().__setattr__(name, value)
+        if name in SegmentDoc.model_fields:
+            # a new dict, not cleared: a copy (``copy.copy``) shares its original's until it changes
+            super().__setattr__("_memo", {})
+
+    def __eq__(self, other: object) -> bool:  # the fields only: not what is kept in the memo
+        if not isinstance(other, BaseModel):
+            return NotImplemented
+        return type(other) is type(self) and self.__dict__ == other.__dict__
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> SegmentDoc:
+        copied = super().model_copy(update=update, deep=deep)
+        if update:  # set without assignment: what was kept no longer holds
+            copied._memo = {}
+        return copied
+
+    def memo(self, what: str, make: Callable[[SegmentDoc], _T]) -> _T:
+        """``make(self)``, computed once while the segment's fields stay as they are."""
+        memo = self.__pydantic_private__["_memo"]  # type: ignore[index]  # not ``self._memo``: 30x faster
+        if what not in memo:
+            memo[what] = make(self)
+        return memo[what]
+
+    def content_key(self) -> str:
+        """The segment's JSON (every field): what the targets made from it depend on."""
+        return self.memo("json", SegmentDoc.model_dump_json)
+
+    def digest(self) -> bytes:
+        """A 16-byte BLAKE2b digest of :meth:`content_key`: long paths' keys joined from it stay short."""
+        return self.memo("digest", _digest)
 
     def reversed(self) -> SegmentDoc:
         """The same segment run from its end to its start (each kind says how: key points,
@@ -185,6 +231,28 @@ class SegmentDoc(_Model):
         if problem:
             raise ValueError(problem)
         return self
+
+
+def _digest(s: SegmentDoc) -> bytes:
+    return hashlib.blake2b(s.content_key().encode(), digest_size=16).digest()
+
+
+def kept(segments: list[SegmentDoc], what: str, make: Callable[[SegmentDoc], _T]) -> list[_T]:
+    """``[s.memo(what, make) for s in segments]`` with the memos read in the loop: on a long
+    path's segments a method call each would cost more than the lookup."""
+    out = []
+    for s in segments:
+        memo = s.__pydantic_private__["_memo"]  # type: ignore[index]
+        found = memo.get(what)
+        if found is None:
+            found = memo[what] = make(s)
+        out.append(found)
+    return out
+
+
+def segments_digest(segments: list[SegmentDoc]) -> str:
+    """What a list of segment documents holds, as a short text (from their :meth:`SegmentDoc.digest`)."""
+    return hashlib.blake2b(b"".join(kept(segments, "digest", _digest)), digest_size=16).hexdigest()
 
 
 class PathDoc(_Model):

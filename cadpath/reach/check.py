@@ -15,6 +15,7 @@ from cadpath.errors import GeometryError
 from cadpath.path.poses import check_poses
 from cadpath.path.targets import Targets
 from cadpath.reach.collision import CollisionChecker
+from cadpath.reach.memo import ReachMemo
 from cadpath.reach.report import ReachOptions, ReachReport
 from cadpath.robot.robot import IKSolution, Robot
 from cadpath.robot.structure import SINGULARITIES, branch_signs, wrap
@@ -154,6 +155,7 @@ def check_reachability(
     branches: Any = None,
     explain: bool = True,
     solution: IKSolution | None = None,
+    memo: ReachMemo | None = None,
 ) -> ReachReport:
     """Check that a robot can follow a path's targets, target by target, with reasons.
 
@@ -178,6 +180,9 @@ def check_reachability(
         solution: the targets' IK when already solved without a hint, e.g. one part of
             :meth:`~cadpath.robot.Robot.solve_ik_from_bases` (a search over placements); the
             rest of the check uses only the robot's joints, limits and singularities.
+        memo: the last check of these targets (:class:`~cadpath.reach.memo.ReachMemo`), by the
+            same robot and checker: the IK of unchanged blocks and the collision verdicts of
+            unchanged joint angles are taken from it (the same report), and it then holds this one.
 
     Returns:
         :class:`~cadpath.reach.report.ReachReport`. Unreachable targets are results, not errors.
@@ -194,6 +199,8 @@ def check_reachability(
                 f"q_start, got {len(solution.q)} targets"
             )
         sol = solution
+    elif memo is not None:
+        sol = memo.ik(robot, poses, None if start is None else float(start[5]))
     else:
         sol = robot.solve_ik(poses, q6_hint=None if start is None else float(start[5]))
     valid = sol.valid & mask
@@ -229,7 +236,12 @@ def check_reachability(
     depth = np.zeros(n)
     checked = collisions
     if checker is not None:
-        idx = np.flatnonzero(has)
+        known = memo.known(checker, q) if memo is not None else np.zeros(n, dtype=bool)
+        if known.any():  # the last check's verdicts where the joint angles are the same
+            same = np.flatnonzero(known)
+            assert memo is not None and memo.pair is not None and memo.depth is not None
+            pair[same], depth[same] = memo.pair[same], memo.depth[same]
+        idx = np.flatnonzero(has & ~known)
         # in blocks: the link poses of a block at a time
         hit = np.concatenate(
             [
@@ -243,6 +255,8 @@ def check_reachability(
             depth[k] = (tip[1] or 0.0) if tip is not None else 0.0
             pair[k] = checker.first_pair(q[k], tip) or "collision"
 
+        if memo is not None:
+            memo.keep_collisions(checker, q, has, pair, depth)
     reason = np.full(n, "ok", dtype=object)
     detail = np.full(n, "", dtype=object)
     for k in np.flatnonzero(~has):

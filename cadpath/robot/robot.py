@@ -31,8 +31,12 @@ from cadpath.robot.ur_ik import URParameters
 
 _WORKERS = max(1, min(4, os.cpu_count() or 1))
 _MIN_CHUNK = 2048
-#: Largest block of poses solved at once (its temporaries are some 1.5 KB a pose).
-_IK_BLOCK = 8192
+#: Largest block of poses solved at once (its temporaries are some 1.5 KB a pose); a long batch of
+#: tool poses is solved in blocks of this size from its start, whatever its length, so that an
+#: edit inside a long path leaves the other blocks as they were (:meth:`Robot.solve_ik_again`).
+_IK_BLOCK = 2048
+#: Largest block of a batch of placements' poses (:meth:`Robot.solve_ik_from_bases`).
+_BASES_BLOCK = 8192
 _POOL: ThreadPoolExecutor | None = None
 
 
@@ -43,13 +47,19 @@ def _executor() -> ThreadPoolExecutor:
     return _POOL
 
 
-def _in_blocks(n: int, solve: Callable[[int, int], IKSolution]) -> IKSolution:
-    """``solve(a, b)`` of poses ``a:b`` in blocks written into one result: the temporaries stay a
-    block's size; numpy releases the GIL in its loops, so the blocks run in parallel threads."""
+def _bits(values: FloatArray) -> NDArray[np.uint64]:
+    """The float64 array's bits, one row per leading index (-0.0 and 0.0 differ, as they may in
+    the results of ``arctan2``)."""
+    return np.ascontiguousarray(values, dtype=np.float64).view(np.uint64).reshape(len(values), -1)
+
+
+def _in_blocks(n: int, solve: Callable[[int, int], IKSolution], block: int) -> IKSolution:
+    """``solve(a, b)`` of poses ``a:b`` in blocks of ``block`` written into one result: the
+    temporaries stay a block's size; numpy releases the GIL in its loops, so the blocks run in
+    parallel threads."""
     q = np.empty((n, 8, 6))
     solved = np.empty((n, 8), dtype=bool)
     in_limits = np.empty((n, 8), dtype=bool)
-    block = max(_MIN_CHUNK, min(_IK_BLOCK, -(-n // (2 * _WORKERS))))
 
     def one(a: int) -> None:
         b = min(n, a + block)
@@ -197,7 +207,31 @@ class Robot:
             raise GeometryError(f"verify must be 'batch' or 'pinocchio', got {verify!r}")
         if verify != "batch" or len(poses) <= _MIN_CHUNK:
             return self._solve_ik(poses, verify, q6_hint)
-        return _in_blocks(len(poses), lambda a, b: self._solve_ik(poses[a:b], verify, q6_hint if a == 0 else None))
+        return _in_blocks(
+            len(poses), lambda a, b: self._solve_ik(poses[a:b], verify, q6_hint if a == 0 else None), _IK_BLOCK
+        )
+
+    def solve_ik_again(
+        self, T_world_tool: Any, earlier: tuple[FloatArray, IKSolution] | None, *, q6_hint: float | None = None
+    ) -> IKSolution:
+        """:meth:`solve_ik` of tool poses, taking from ``earlier`` (poses and this robot's
+        :meth:`solve_ik` of them, with the same ``q6_hint``) each block of the batch whose poses
+        are the same to the bit: the result is :meth:`solve_ik`'s to the bit, in the time of the
+        blocks that changed (an edit inside a long path solves the blocks it touches)."""
+        poses = check_poses(T_world_tool, "T_world_tool")
+        n = len(poses)
+        if earlier is None or n <= _MIN_CHUNK or len(earlier[0]) <= _MIN_CHUNK or len(earlier[1].q) != len(earlier[0]):
+            return self.solve_ik_rigid(poses, q6_hint=q6_hint)
+        old_poses, old = earlier
+        bits, old_bits = _bits(poses), _bits(old_poses)
+
+        def part(a: int, b: int) -> IKSolution:
+            # the earlier batch solved the same block (its poses and its bounds): the same result
+            if b == min(a + _IK_BLOCK, len(old_poses)) and np.array_equal(bits[a:b], old_bits[a:b]):
+                return IKSolution(old.q[a:b], old.solved[a:b], old.in_limits[a:b])
+            return self._solve_ik(poses[a:b], "batch", q6_hint if a == 0 else None)
+
+        return _in_blocks(n, part, _IK_BLOCK)
 
     def solve_ik_from_bases(self, bases: FloatArray, T_world_tool: Any) -> IKSolution:
         """The IK of the same tool poses from several base placements, in one batch: shape
@@ -215,7 +249,8 @@ class Robot:
         flange = np.concatenate([invert_pose(b) @ poses @ tcp_inv for b in bases]) if len(bases) else poses[:0]
         if len(flange) <= _MIN_CHUNK:
             return self._solve_flange(flange, "batch")
-        return _in_blocks(len(flange), lambda a, b: self._solve_flange(flange[a:b], "batch"))
+        block = max(_MIN_CHUNK, min(_BASES_BLOCK, -(-len(flange) // (2 * _WORKERS))))
+        return _in_blocks(len(flange), lambda a, b: self._solve_flange(flange[a:b], "batch"), block)
 
     def _solve_ik(self, poses: FloatArray, verify: str, q6_hint: float | None = None) -> IKSolution:
         return self._solve_flange(self.tool_to_flange_in_base(poses), verify, q6_hint)
