@@ -183,10 +183,11 @@ class SegmentDoc(_Model):
     _memo: dict[str, Any] = PrivateAttr(default_factory=dict)
 
     def __setattr__(self, name: str, value: Any) -> None:
-        super().__setattr__(name, value)
         if name in SegmentDoc.model_fields:
-            # a new dict, not cleared: a copy (``copy.copy``) shares its original's until it changes
+            # a new dict, not cleared (a copy, ``copy.copy``, shares its original's until it
+            # changes), and before the assignment's validation, which checks the new fields whole
             super().__setattr__("_memo", {})
+        super().__setattr__(name, value)
 
     def __eq__(self, other: object) -> bool:  # the fields only: not what is kept in the memo
         if not isinstance(other, BaseModel):
@@ -227,9 +228,13 @@ class SegmentDoc(_Model):
     def _consistent(self) -> SegmentDoc:
         from cadpath.path.kinds import SEGMENT_KINDS
 
+        memo = self.__pydantic_private__["_memo"]  # type: ignore[index]
+        if memo.get("consistent"):  # a kept instance in a list validated again, its fields as they were
+            return self
         problem = SEGMENT_KINDS[self.kind].doc_problem(self)  # each kind has its own rules
         if problem:
             raise ValueError(problem)
+        memo["consistent"] = True
         return self
 
 
