@@ -10,8 +10,9 @@ Run: ``python benchmarks/bench_editor.py [--edits N] [--no-browser]``.
    document validated, every path discretized and its deviation measured (what each edit cost
    before results were kept per path content).
    Then a key point of one segment in the middle of the one path moved (the Edit tab's drag),
-   against the same edit with every segment built, oriented and measured again (the earlier code,
-   before pieces and deviations were kept per segment). Goals: 100 ms and 300 ms.
+   against the same edit with what is kept per segment and per check forgotten first: every
+   segment validated, dumped, built, oriented and measured again, the whole path's IK and
+   collisions computed again (the earlier code's work). Goals: 100 ms and 300 ms.
 2. The demo's first rendered frame in headless Debian Chromium with software WebGL: from opening
    the page to the first frame with the cell drawn, best of 6 interleaved with the baseline: the
    first frame of an empty viser server in the same browser. Goal: within 1.2x of it.
@@ -92,9 +93,10 @@ def edit_latency(segments: int, edits: int, paths: int = 20) -> tuple[float, flo
 
 def move_latency(segments: int, edits: int, earlier: bool) -> tuple[float, int]:
     """A key point of one segment in the middle of a one-path project of ``segments`` moved (the
-    Edit tab's drag), to every handle updated; ``earlier``: every segment built, oriented and
-    measured again (the kept pieces and deviations forgotten before each edit, as before they
-    were kept per segment)."""
+    Edit tab's drag), to every handle updated; ``earlier``: what is kept per segment and per check
+    forgotten before each edit, so that every segment is validated, dumped, estimated, built,
+    oriented and measured again and the whole path's IK and collisions computed again (the earlier
+    code's work for this edit)."""
     from cadpath.studio.state import results
 
     folder = Path(tempfile.mkdtemp()) / "cell"
@@ -109,6 +111,9 @@ def move_latency(segments: int, edits: int, earlier: bool) -> tuple[float, int]:
             if earlier:
                 state.project._pieces.clear()
                 results._DEVIATION.clear()
+                state.results._memos.clear()
+                for seg in state.doc.paths[0].segments:
+                    seg.__pydantic_private__["_memo"] = {}
             t0 = time.perf_counter()
             with state.lock:  # a new place every time: no result of an earlier edit can be reused
                 x = 0.30 + 0.01 * (col if row % 2 == 0 else 19 - col)
