@@ -8,6 +8,7 @@ path only, renaming or re-framing a path re-derives nothing, and undo finds the 
 from __future__ import annotations
 
 import json
+import threading
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -79,6 +80,8 @@ class Results:
         self._memos: dict[str, Any] = {}
         """Per path name, its last reachability check (:class:`cadpath.reach.ReachMemo`): the next
         check of an edited long path takes the unchanged IK and collision verdicts from it."""
+        self._memo_lock = threading.Lock()
+        """One check at a time uses the memos (a panel's read may run off the document's lock)."""
         self._station_memo: tuple[str, dict[bytes, Any]] = ("", {})
         self.derive_count = 0
         """How many times a path's results were computed (not found in the cache)."""
@@ -144,10 +147,11 @@ class Results:
         if found is not None or not compute:
             return found
         robot, checker = self.robot()
-        if len(self._memos) > len(self.document.doc.paths) + 8:  # paths gone or renamed
-            self._memos.clear()
-        memo = self._memos.setdefault(name, ReachMemo())
-        report = check_reachability(robot, d.targets, cell=checker, config=self.config or None, memo=memo)
+        with self._memo_lock:
+            if len(self._memos) > len(self.document.doc.paths) + 8:  # paths gone or renamed
+                self._memos.clear()
+            memo = self._memos.setdefault(name, ReachMemo())
+            report = check_reachability(robot, d.targets, cell=checker, config=self.config or None, memo=memo)
         self._reach.put(key, report)
         return report
 
