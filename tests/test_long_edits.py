@@ -254,6 +254,27 @@ def test_an_edited_segment_is_validated_and_named_by_its_place(tmp_path):
     assert doc.paths[at].segments[0] is not state.doc.paths[at].segments[0]
 
 
+def test_a_refused_assignment_is_refused_again_at_the_commit(tmp_path):
+    """pydantic leaves a field assigned when the segment's own rules refuse the assignment: the
+    segment is then not taken as validated, and the commit refuses it too."""
+    from cadpath.studio.state import StudioState
+
+    from cadpath.errors import CadpathError
+
+    state = StudioState.open(_long_project(tmp_path))
+    before = state.document.project_json()
+    name = state.doc.paths[0].name
+    doc = state.document.edit(name, segments=[5])
+    seg = doc.paths[0].segments[5]
+    with pytest.raises(ValueError, match="a linear segment takes 2 points, got 3"):
+        seg.points = [[0.3, 0.0, 0.05], [0.31, 0.0, 0.05], [0.32, 0.0, 0.05]]
+    with pytest.raises(CadpathError, match=r"paths\[0\]\.segments\[5\]: a linear segment takes 2 points, got 3"):
+        state.document.commit(doc, "three points on a line")
+    assert state.document.project_json() == before
+    with pytest.raises(ValueError, match="a linear segment takes 2 points, got 3"):  # kept in a list too
+        PathDoc.model_validate({"name": "again", "segments": [seg]})
+
+
 def test_the_recovery_file_holds_the_document(tmp_path):
     """Its paths' texts are joined from their segments' kept texts: read back, it is the document."""
     from cadpath.studio.state import StudioState
