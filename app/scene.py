@@ -226,7 +226,7 @@ class SceneView:
                 points.append(point)
         if not points:
             return
-        sphere = _sphere()
+        sphere = _sphere(len(points))
         handle = self.server.scene.add_batched_meshes_simple(
             "/keys",
             sphere.vertices.astype(np.float32),
@@ -514,11 +514,17 @@ def _load_urdf(server: viser.ViserServer, model: str, root: str = "/robot", colo
     return ViserUrdf(server, _urdf_model(model), root_node_name=root, mesh_color_override=color)
 
 
-def _sphere() -> Any:
-    """A small sphere for the key points (radius 3.5 mm)."""
+#: Key points drawn as finer spheres up to these counts (320 and 80 triangles each), coarser
+#: beyond: a browser without a GPU draws 10,000 spheres of 320 triangles in some 1.4 s a frame.
+KEY_SPHERES_FINE, KEY_SPHERES_MEDIUM = 2_000, 20_000
+
+
+def _sphere(count: int = 1) -> Any:
+    """A small sphere for ``count`` key points (radius 3.5 mm), coarser for many."""
     import trimesh
 
-    return trimesh.creation.icosphere(subdivisions=2, radius=0.0035)
+    level = 2 if count <= KEY_SPHERES_FINE else 1 if count <= KEY_SPHERES_MEDIUM else 0
+    return trimesh.creation.icosphere(subdivisions=level, radius=0.0035)
 
 
 def _box_lines(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
