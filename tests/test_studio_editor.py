@@ -283,3 +283,32 @@ def test_another_tab_is_answered_while_a_large_mesh_is_read(page, studio, tmp_pa
         f"median {np.median(latencies) * 1e3:.0f} ms, largest {max(latencies) * 1e3:.0f} ms"
     )
     assert np.median(latencies) < 0.5  # the goal; a blocked studio answers after the whole read
+
+
+def test_a_key_point_dragged_by_its_gizmo_moves_along_the_axis_and_undoes(page, studio):
+    """A click on a white key point shows its gizmo; dragging the gizmo's z arrow moves that key
+    point along world z alone, the status says so, and undo puts it back exactly."""
+    name = studio.state.document.selected_path
+    point = np.asarray(studio.state.doc.paths[0].segments[0].points[-1], dtype=np.float64)
+    look(page, studio, point + [0.05, -0.15, 0.15], point)
+    page.mouse.click(*project_to_pixel(page, studio, "/test/key", point))
+    key = wait_for(lambda: studio.view.selected_key, what="a key point selected")
+    page.wait_for_function("() => !!window.__viserMutable.nodeRefFromName['/gizmo']")
+    picked = np.asarray(studio.state.doc.paths[0].segments[key[1]].points[key[2]], dtype=np.float64)
+    assert key[0] == name and np.linalg.norm(picked - point) < 0.01  # the one clicked, or one beside it
+    before = studio.state.document.project_json()
+    a = project_to_pixel(page, studio, "/test/arrow_a", picked + [0.0, 0.0, 0.03])
+    b = project_to_pixel(page, studio, "/test/arrow_b", picked + [0.0, 0.0, 0.05])
+    page.mouse.move(*a)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(a[0] + (b[0] - a[0]) * k / 10, a[1] + (b[1] - a[1]) * k / 10)
+    page.mouse.up()
+    wait_for(lambda: "moved key point" in studio.status_text, what="the move committed")
+    moved = np.asarray(studio.state.doc.paths[0].segments[key[1]].points[key[2]], dtype=np.float64)
+    step = moved - picked
+    assert 0.005 < step[2] < 0.04 and abs(step[0]) < 1e-9 and abs(step[1]) < 1e-9, step
+    page.wait_for_function("() => document.body.innerText.includes('moved key point')")
+    screenshot(page, "key_point_dragged.png")
+    studio.state.document.undo()
+    assert studio.state.document.project_json() == before
