@@ -255,8 +255,10 @@ class SceneView:
             "/gizmo", scale=0.08, disable_rotations=True, position=np.asarray(point)
         )
 
-        @self.gizmo.on_drag_end
-        def _(_: Any) -> None:
+        @self.gizmo.on_update
+        def _(event: Any) -> None:
+            if event.phase != "end":  # the move is committed once, where the drag ends
+                return
             if self.on_key_moved is not None and self.selected_key is not None:
                 self.on_key_moved(self.selected_key, np.asarray(self.gizmo.position))
 
@@ -392,8 +394,10 @@ class SceneView:
         self.gizmo = self.server.scene.add_transform_controls("/gizmo", scale=0.2, wxyz=wxyz, position=pos)
         gizmo = self.gizmo
 
-        @gizmo.on_drag_end
-        def _(_: Any) -> None:
+        @gizmo.on_update
+        def _(event: Any) -> None:
+            if event.phase != "end":  # the part is placed once, where the drag ends
+                return
             from cadpath.path.orientation import matrices_from_quaternions
 
             moved = np.eye(4)
