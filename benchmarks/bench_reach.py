@@ -10,6 +10,10 @@ Measured in one run:
   naive checker treats independent targets), on a sample of the targets;
 - Robotics Toolbox for Python's C++ ``ik_LM`` on the same sample, when it is installed (the
   ``bench`` extra).
+- the check again after an edit that moves three targets in the middle of the path, with the
+  path's last check kept (``ReachMemo``: the IK of unchanged blocks and the collision verdicts of
+  unchanged joint angles reused), against the same check from scratch; the reports are asserted
+  equal.
 Per-target microseconds and the ratios are printed.
 """
 
@@ -24,7 +28,7 @@ import pinocchio as pin
 from timing import best_of  # benchmarks/timing.py
 
 from cadpath.project import Project
-from cadpath.reach import CollisionChecker, check_reachability
+from cadpath.reach import CollisionChecker, ReachMemo, check_reachability
 from cadpath.robot.robot import Robot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,6 +101,24 @@ def main() -> None:
         "the broad phase changed a verdict"
     )
 
+    memo = ReachMemo()
+    check_reachability(robot, targets, cell=checker, memo=memo)
+    edits = iter(range(1, 10**6))
+
+    def edited() -> np.ndarray:  # three targets moved by a new amount each time
+        moved = np.array(poses)
+        moved[n // 2 : n // 2 + 3, 0, 3] += 1e-5 * next(edits)
+        return moved
+
+    t_memo = best_of(lambda: check_reachability(robot, edited(), cell=checker, memo=memo), args.repeat)
+    t_fresh = best_of(lambda: check_reachability(robot, edited(), cell=checker), 3)
+    last = edited()
+    kept, fresh = (
+        check_reachability(robot, last, cell=checker, memo=memo),
+        check_reachability(robot, last, cell=checker),
+    )
+    assert np.array_equal(kept.q, fresh.q) and (kept.reason == fresh.reason).all(), "the memo changed a report"
+
     rng = np.random.default_rng(0)
     sample = poses[rng.choice(n, size=min(args.peer_sample, n), replace=False)]
     t_dls, ok_dls = dls_loop(robot, sample, rng)
@@ -116,6 +138,10 @@ def main() -> None:
     print(
         f"  the same without the broad phase: {t_narrow * 1e3:8.1f} ms  {t_narrow / n * us:8.2f} us/target "
         f"(verdicts identical; broad phase {t_narrow / t_coll:.2f}x faster)"
+    )
+    print(
+        f"  after an edit of 3 targets, the last check kept: {t_memo * 1e3:8.1f} ms; from scratch "
+        f"{t_fresh * 1e3:8.1f} ms; ratio {t_fresh / t_memo:.1f}x (reports identical)"
     )
     m = len(sample)
     print(f"Pinocchio DLS loop (random seed): {t_dls / m * us:8.1f} us/target, converged {ok_dls}/{m}")
