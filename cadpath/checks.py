@@ -19,6 +19,12 @@ from cadpath.options import SPACINGS  # re-exported
 FloatArray = NDArray[np.float64]
 
 
+def float_bits(values: Any) -> NDArray[np.uint64]:
+    """A float64 array's bits, one row per leading index: rows equal here are equal to the bit
+    (-0.0 and 0.0 differ, as they may in the results of ``arctan2``)."""
+    return np.ascontiguousarray(values, dtype=np.float64).view(np.uint64).reshape(len(values), -1)
+
+
 def _show(value: Any) -> str:
     try:
         text = np.array2string(np.asarray(value), precision=6, threshold=12) if _is_arraylike(value) else repr(value)

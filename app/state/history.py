@@ -42,13 +42,13 @@ class TextOf:
         self._kept: dict[int, tuple[PathDoc, str]] = {}
 
     def __call__(self, path: PathDoc) -> str:
-        kept = self._kept.get(id(path))
-        if kept is None or kept[0] is not path:
+        found = self._kept.get(id(path))
+        if found is None or found[0] is not path:
             if len(self._kept) >= self.size:
                 self._kept.clear()
-            kept = (path, self.text(path))
-            self._kept[id(path)] = kept
-        return kept[1]
+            found = (path, self.text(path))
+            self._kept[id(path)] = found
+        return found[1]
 
 
 class Prepared(NamedTuple):
@@ -235,11 +235,11 @@ class DocumentState:
         targets the paths ask for. A path or segment shared with the current version was
         validated when it was committed and is taken as it is."""
         shared = {id(p) for p in self.doc.paths}
-        kept = {id(s) for p in self.doc.paths for s in p.segments}
+        kept_ids = {id(s) for p in self.doc.paths for s in p.segments}
 
         def fresh(path: PathDoc) -> Any:  # pydantic takes the kept segments (instances) as they are
             data = path.model_dump(mode="json", exclude={"segments"})
-            data["segments"] = [s if id(s) in kept else s.model_dump(mode="json") for s in path.segments]
+            data["segments"] = [s if id(s) in kept_ids else s.model_dump(mode="json") for s in path.segments]
             return data
 
         head: dict[str, Any] = new_doc.model_dump(mode="json", exclude={"paths", "program"})

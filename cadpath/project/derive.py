@@ -18,7 +18,7 @@ from cadpath.path.orientation import rotations_from_approach
 from cadpath.path.segments import Segment
 from cadpath.path.targets import Path, Piece, Targets, join_pieces, piece_of, with_process_angles
 from cadpath.project.document import ProjectError, read_project, resolve_mesh, save_project
-from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc, kept, segments_digest
+from cadpath.project.schema import PathDoc, ProjectDoc, SegmentDoc, content_keys, segments_digest
 
 
 def segment_from_doc(seg: SegmentDoc) -> Segment:
@@ -182,7 +182,7 @@ class Project:
         return self._build(name)[1]
 
     def _segment_keys(self, doc: PathDoc) -> list[str]:
-        return kept(doc.segments, "json", SegmentDoc.model_dump_json)  # SegmentDoc.content_key of each
+        return content_keys(doc.segments)
 
     def _build(self, name: str, keys: list[str] | None = None, digest: str | None = None) -> tuple[Path, list[int]]:
         doc = self.path_doc(name)

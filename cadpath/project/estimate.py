@@ -11,6 +11,7 @@ import numpy as np
 
 from cadpath import budget
 from cadpath import tolerances as tol
+from cadpath.project.schema import kept
 
 
 def _circle(points: np.ndarray) -> tuple[float, float]:
@@ -60,9 +61,7 @@ def segment_targets(seg: Any) -> float:
 def path_targets(path: Any) -> float:
     """The targets of one path document, estimated (each segment's estimate kept on it while it
     is unchanged: :meth:`~cadpath.project.schema.SegmentDoc.memo`)."""
-    return float(
-        sum(s.memo("targets", segment_targets) if hasattr(s, "memo") else segment_targets(s) for s in path.segments)
-    )
+    return float(sum(kept(path.segments, "targets", segment_targets)))
 
 
 def budget_problems(doc: Any) -> list[str]:

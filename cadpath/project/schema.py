@@ -204,14 +204,11 @@ class SegmentDoc(_Model):
 
     def memo(self, what: str, make: Callable[[SegmentDoc], _T]) -> _T:
         """``make(self)``, computed once while the segment's fields stay as they are."""
-        memo = self.__pydantic_private__["_memo"]  # type: ignore[index]  # not ``self._memo``: 30x faster
-        if what not in memo:
-            memo[what] = make(self)
-        return memo[what]
+        return kept([self], what, make)[0]
 
     def content_key(self) -> str:
         """The segment's JSON (every field): what the targets made from it depend on."""
-        return self.memo("json", SegmentDoc.model_dump_json)
+        return self.memo("json", _json)
 
     def digest(self) -> bytes:
         """A 16-byte BLAKE2b digest of :meth:`content_key`: long paths' keys joined from it stay short."""
@@ -238,6 +235,10 @@ class SegmentDoc(_Model):
         return self
 
 
+def _json(s: SegmentDoc) -> str:
+    return s.model_dump_json()
+
+
 def _digest(s: SegmentDoc) -> bytes:
     return hashlib.blake2b(s.content_key().encode(), digest_size=16).digest()
 
@@ -247,12 +248,17 @@ def kept(segments: list[SegmentDoc], what: str, make: Callable[[SegmentDoc], _T]
     path's segments a method call each would cost more than the lookup."""
     out = []
     for s in segments:
-        memo = s.__pydantic_private__["_memo"]  # type: ignore[index]
+        memo = s.__pydantic_private__["_memo"]  # type: ignore[index]  # not ``s._memo``: 30x faster
         found = memo.get(what)
         if found is None:
             found = memo[what] = make(s)
         out.append(found)
     return out
+
+
+def content_keys(segments: list[SegmentDoc]) -> list[str]:
+    """Each segment's :meth:`SegmentDoc.content_key`, for a long path's segments at once."""
+    return kept(segments, "json", _json)
 
 
 def segments_digest(segments: list[SegmentDoc]) -> str:

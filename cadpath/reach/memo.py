@@ -16,12 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from cadpath.checks import FloatArray
+from cadpath.checks import FloatArray, float_bits
 from cadpath.robot.robot import IKSolution, Robot
-
-
-def _rows(values: FloatArray) -> NDArray[np.uint64]:
-    return np.ascontiguousarray(values, dtype=np.float64).view(np.uint64).reshape(len(values), -1)
 
 
 @dataclass(eq=False)
@@ -49,8 +45,6 @@ class ReachMemo:
         same = self.robot is robot and self.hint == hint and self.poses is not None and self.solution is not None
         earlier = (self.poses, self.solution) if same else None
         solution = robot.solve_ik_again(poses, earlier, q6_hint=hint)  # type: ignore[arg-type]
-        if self.robot is not robot:
-            self.checker = self.q = self.checked = self.pair = self.depth = None
         kept = poses if not poses.flags.writeable else poses.copy()  # the caller may change its array
         self.robot, self.hint, self.poses, self.solution = robot, hint, kept, solution
         return solution
@@ -62,7 +56,7 @@ class ReachMemo:
         if self.checker is not checker or self.q is None or self.checked is None:
             return out
         m = min(len(q), len(self.q))
-        out[:m] = np.all(_rows(q[:m]) == _rows(self.q[:m]), axis=1) & self.checked[:m]
+        out[:m] = np.all(float_bits(q[:m]) == float_bits(self.q[:m]), axis=1) & self.checked[:m]
         return out
 
     def keep_collisions(

@@ -21,7 +21,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from cadpath import tolerances as tol
-from cadpath.checks import FloatArray, as_array, to_float_array
+from cadpath.checks import FloatArray, as_array, float_bits, to_float_array
 from cadpath.errors import GeometryError
 from cadpath.path.frames import invert_pose
 from cadpath.path.poses import check_poses
@@ -45,12 +45,6 @@ def _executor() -> ThreadPoolExecutor:
     if _POOL is None:
         _POOL = ThreadPoolExecutor(max_workers=_WORKERS, thread_name_prefix="cadpath-ik")
     return _POOL
-
-
-def _bits(values: FloatArray) -> NDArray[np.uint64]:
-    """The float64 array's bits, one row per leading index (-0.0 and 0.0 differ, as they may in
-    the results of ``arctan2``)."""
-    return np.ascontiguousarray(values, dtype=np.float64).view(np.uint64).reshape(len(values), -1)
 
 
 def _in_blocks(n: int, solve: Callable[[int, int], IKSolution], block: int) -> IKSolution:
@@ -223,7 +217,7 @@ class Robot:
         if earlier is None or n <= _MIN_CHUNK or len(earlier[0]) <= _MIN_CHUNK or len(earlier[1].q) != len(earlier[0]):
             return self.solve_ik_rigid(poses, q6_hint=q6_hint)
         old_poses, old = earlier
-        bits, old_bits = _bits(poses), _bits(old_poses)
+        bits, old_bits = float_bits(poses), float_bits(old_poses)
 
         def part(a: int, b: int) -> IKSolution:
             # the earlier batch solved the same block (its poses and its bounds): the same result
