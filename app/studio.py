@@ -33,6 +33,7 @@ from .panels.robot import RobotPanel
 from .panels.station import StationPanel
 from .panels.targets import TargetsPanel
 from .panels.view import ViewPanel
+from .replay import picture_first
 from .scene import SceneView
 from .state import StudioError, StudioState
 from .state.studio_state import MAX_UPLOAD
@@ -50,6 +51,8 @@ class Studio:
         self.access = policy_for(host, allow_origins)
         with serve_guarded(self.access):
             self.server = viser.ViserServer(host=host, port=port, label="cadpath studio")
+        self.replay = picture_first(self.server)
+        """A page that connects gets the picture of the cell before the panels (see :mod:`.replay`)."""
         limit_uploads(self.server, MAX_UPLOAD, self._refuse_upload)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.status_text = "Ready."
@@ -58,7 +61,7 @@ class Studio:
         self.view = SceneView(self.server, state, self.guard(self._on_mesh_click))
         self.view.on_key_moved = self._on_key_moved
         self.view.on_part_moved = self._on_part_moved
-        with state.lock:  # the cell first: a page that connects gets its meshes before the panels
+        with state.lock:
             self.view.draw_cell()
         gui = self.server.gui
         self.status = gui.add_markdown("**Status:** Ready.")

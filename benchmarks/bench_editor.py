@@ -13,9 +13,12 @@ Run: ``python benchmarks/bench_editor.py [--edits N] [--no-browser]``.
    against the same edit with what is kept per segment and per check forgotten first: every
    segment validated, dumped, built, oriented and measured again, the whole path's IK and
    collisions computed again (the earlier code's work). Goals: 100 ms and 300 ms.
-2. The demo's first rendered frame in headless Debian Chromium with software WebGL: from opening
-   the page to the first frame with the cell drawn, best of 6 interleaved with the baseline: the
-   first frame of an empty viser server in the same browser. Goal: within 1.2x of it.
+2. The demo's first rendered frame in headless Debian Chromium with software WebGL, best of 6
+   interleaved with the baseline, the first frame of an empty viser server in the same browser
+   (goal: within 1.2x of it). From opening the page to the work-piece's node in the scene, and to
+   the first frame rendered after that, which draws it; for the studio as it is (the picture of the
+   cell sent ahead of the panels) and with the replay as viser sends it (the earlier code); and
+   to the studio's tabs shown, which the picture's frame delays.
 """
 
 from __future__ import annotations
@@ -124,7 +127,25 @@ def move_latency(segments: int, edits: int, earlier: bool) -> tuple[float, int]:
         studio.server.stop()
 
 
-def first_frame(url: str, wait_node: str | None) -> float:
+FRAMES = """(node) => {
+  const m = window.__viserMutable, info = window.__viserTestpoints && window.__viserTestpoints.rendererInfo;
+  if (!m || !info) return false;
+  const now = performance.now(), t = (window.__cadpathFrames = window.__cadpathFrames || {});
+  if (node === null) return info.render.frame > 0 ? (t.drawn = t.mounted = t.panels = now, true) : false;
+  if (t.panels === undefined && [...document.querySelectorAll('[role="tab"]')].some((e) => e.textContent === "Build"))
+    t.panels = now;
+  if (t.mounted === undefined && m.nodeRefFromName[node]) { t.mountedAt = info.render.frame; t.mounted = now; }
+  if (t.drawn === undefined && t.mounted !== undefined && info.render.frame > t.mountedAt) t.drawn = now;
+  return t.drawn !== undefined && t.panels !== undefined;
+}"""
+"""Polled in the page: the time the node is in the scene (mounted), the time of the first frame
+rendered after that (drawn: the frame that shows it), and the time the panels' tabs are on the
+page. An empty page has all three at its first frame."""
+
+
+def first_frame(url: str, wait_node: str | None) -> tuple[float, float, float]:
+    """Seconds from opening ``url`` to ``wait_node`` mounted, to the first frame that draws it, and
+    to the studio's tabs shown."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
@@ -132,36 +153,33 @@ def first_frame(url: str, wait_node: str | None) -> float:
         page = browser.new_page(viewport={"width": 1400, "height": 900})
         t0 = time.perf_counter()
         page.goto(url)
-        node = f"window.__viserMutable.nodeRefFromName['{wait_node}'] && " if wait_node else ""
-        page.wait_for_function(
-            f"() => window.__viserMutable && {node}window.__viserTestpoints.rendererInfo.render.frame > 0",
-            timeout=60000,
-            polling=10,
-        )
-        elapsed = time.perf_counter() - t0
+        opened = page.evaluate("performance.now()") / 1e3 - (time.perf_counter() - t0)  # page clock at t0
+        page.wait_for_function(FRAMES, arg=wait_node, timeout=60000, polling=10)
+        times = page.evaluate("window.__cadpathFrames")
         browser.close()
-    return elapsed
+    return times["mounted"] / 1e3 - opened, times["drawn"] / 1e3 - opened, times["panels"] / 1e3 - opened
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--edits", type=int, default=15)
     parser.add_argument("--no-browser", action="store_true")
+    parser.add_argument("--browser-only", action="store_true", help="only the first frame")
     args = parser.parse_args()
-    for n, goal in ((1_000, 0.100), (10_000, 0.300)):
+    for n, goal in ((1_000, 0.100), (10_000, 0.300)) if not args.browser_only else ():
         ours, scratch, targets = edit_latency(n, args.edits)
         print(
             f"{n:>6} segments ({targets} targets, 20 paths): step edit of one path -> handles updated "
             f"{ours * 1e3:.1f} ms (goal {goal * 1e3:.0f} ms, {'met' if ours < goal else 'NOT met'}); "
             f"derived from scratch {scratch * 1e3:.1f} ms; ratio {scratch / ours:.1f}x"
         )
-    for n in (1_000, 10_000):  # the edited path holds every segment: all of it is derived again
+    for n in (1_000, 10_000) if not args.browser_only else ():  # the edited path holds every segment
         ours, scratch, targets = edit_latency(n, max(3, args.edits // 3), paths=1)
         print(
             f"{n:>6} segments ({targets} targets) in one path: step edit -> handles updated {ours * 1e3:.1f} ms; "
             f"derived from scratch {scratch * 1e3:.1f} ms; ratio {scratch / ours:.1f}x"
         )
-    for n, goal in ((1_000, 0.100), (10_000, 0.300)):  # one segment of the one path changes
+    for n, goal in ((1_000, 0.100), (10_000, 0.300)) if not args.browser_only else ():  # one segment changes
         ours, targets = move_latency(n, args.edits, earlier=False)
         before, _ = move_latency(n, max(3, args.edits // 3), earlier=True)
         print(
@@ -176,23 +194,32 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp()) / "demo"
     shutil.copytree(ROOT / "assets" / "demo", folder)
     studio = Studio(StudioState.open(folder / "project.json"), port=free_port())
+    earlier = Studio(StudioState.open(folder / "project.json"), port=free_port())
+    if earlier.replay is not None:
+        earlier.replay.remove()  # the replay as viser sends it: the earlier code
     empty = viser.ViserServer(host="127.0.0.1", port=free_port())
     try:
         runs = [
             (
                 first_frame(f"http://127.0.0.1:{studio.server.get_port()}", "/cell/workpiece"),
-                first_frame(f"http://127.0.0.1:{empty.get_port()}", None),
+                first_frame(f"http://127.0.0.1:{earlier.server.get_port()}", "/cell/workpiece"),
+                first_frame(f"http://127.0.0.1:{empty.get_port()}", None)[1],
             )
             for _ in range(6)
-        ]  # fmt: skip  (interleaved: the machine's load falls on both)
-        ours, blank = min(r[0] for r in runs), min(r[1] for r in runs)
+        ]  # fmt: skip  (interleaved: the machine's load falls on all three)
     finally:
         studio.server.stop()
+        earlier.server.stop()
         empty.stop()
-    print(
-        f"demo first rendered frame (headless Chromium, software WebGL): {ours:.2f} s; empty viser server "
-        f"{blank:.2f} s; ratio {ours / blank:.2f}x (goal <= 1.2x: {'met' if ours <= 1.2 * blank else 'NOT met'})"
-    )
+    blank = min(r[2] for r in runs)
+    print(f"empty viser server's first frame (headless Chromium, software WebGL): {blank:.2f} s (best of 6)")
+    for label, which in (("the cell first (now)", 0), ("the replay as viser sends it (earlier)", 1)):
+        mounted, drawn, panels = (min(r[which][i] for r in runs) for i in range(3))
+        print(
+            f"demo, {label}: work-piece in the scene {mounted:.2f} s ({mounted / blank:.2f}x); first frame that "
+            f"draws it {drawn:.2f} s ({drawn / blank:.2f}x; goal <= 1.2x: {'met' if drawn <= 1.2 * blank else 'NOT met'}); "
+            f"tabs shown {panels:.2f} s"
+        )
 
 
 if __name__ == "__main__":

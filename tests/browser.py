@@ -71,6 +71,7 @@ def open_page(browser: Any, studio: Any, width: int = 1400, height: int = 900) -
     page = context.new_page()
     page.set_default_timeout(WAIT_MS)
     before = len(studio.server.get_clients())
+    replays = studio.replay.sent if studio.replay is not None else 0
     page.goto(f"http://127.0.0.1:{studio.server.get_port()}")
     page.wait_for_function("() => !document.body.innerText.includes('Connecting')", timeout=WAIT_MS)
     wait_for(lambda: len(studio.server.get_clients()) > before, what="the client to connect")
@@ -79,6 +80,8 @@ def open_page(browser: Any, studio: Any, width: int = 1400, height: int = 900) -
         "window.__viserTestpoints.rendererInfo.render.frame > 0",
         timeout=WAIT_MS,
     )
+    if studio.replay is not None:  # the rest of the scene comes after the cell's first frame
+        wait_for(lambda: studio.replay.sent > replays, what="the rest of the scene to be sent")
     wait_frames(page)
     return page
 

@@ -22,6 +22,7 @@ from websockets.sync.client import connect
 from cadpath.project import read_project
 
 from .browser import free_port, wait_for
+from .viser_wire import answers, messages
 
 pytestmark = pytest.mark.slow  # servers, many clients and kills
 
@@ -58,8 +59,10 @@ class Client:
 
     def _run(self) -> None:
         try:
-            for _ in self.ws:
+            for frame in self.ws:
                 self.received += 1
+                for reply in answers(messages(frame)):  # as a page does: the rest of the scene follows
+                    self.ws.send(reply)
         except Exception:
             pass
 

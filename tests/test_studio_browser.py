@@ -26,6 +26,46 @@ def test_scene_renders_with_pixels(page):
     assert (img.std(axis=2) > 10).mean() > 0.01  # more than a blank page
 
 
+ORDER = """
+const t = (window.__order = {});
+function poll() {
+  const m = window.__viserMutable, info = window.__viserTestpoints && window.__viserTestpoints.rendererInfo;
+  if (!m || !info) return;
+  const robot = !!m.nodeRefFromName["/robot"];
+  const tabs = [...document.querySelectorAll('[role="tab"]')].some((e) => e.textContent === "Build");
+  if (t.mountedAt === undefined && m.nodeRefFromName["/cell/workpiece"]) {
+    Object.assign(t, { mountedAt: info.render.frame, robotAtMount: robot });
+  }
+  if (t.mountedAt !== undefined && t.drawn === undefined && info.render.frame > t.mountedAt) {
+    Object.assign(t, { drawn: info.render.frame, triangles: info.render.triangles, robotAtDrawn: robot, tabsAtDrawn: tabs });
+  }
+}
+setInterval(poll, 1);
+(function tick() { poll(); requestAnimationFrame(tick); })();
+"""
+
+
+def test_a_page_draws_the_cell_with_its_panels_before_the_robot_and_paths_arrive(browser, studio):
+    workpiece = studio.state.project.cell().world_meshes()["workpiece"]
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    try:
+        page = context.new_page()
+        page.add_init_script(ORDER)
+        page.goto(f"http://127.0.0.1:{studio.server.get_port()}")
+        page.wait_for_function(
+            "() => window.__order.drawn !== undefined && !!window.__viserMutable.nodeRefFromName['/robot'] && "
+            "!!window.__viserMutable.nodeRefFromName['/paths/seam/targets']"
+        )
+        order = page.evaluate("window.__order")
+        assert order["robotAtMount"] is False and order["robotAtDrawn"] is False, order
+        assert order["triangles"] >= len(workpiece.faces), order  # that frame drew the cell
+        wait_for(lambda: studio.replay.answered >= 1, what="the page's answers to both reads")
+        page.get_by_role("tab", name="Station").click()  # the panels work as before
+        page.get_by_role("button", name="Duplicate path").wait_for()
+    finally:
+        context.close()
+
+
 def test_build_linear_segment_by_clicking(page, studio):
     page.get_by_role("tab", name="Station").click()
     page.get_by_role("button", name="New path").click()
