@@ -6,12 +6,23 @@ and waits on state, never on time (tests/browser.py). Screenshots go to ``test-a
 
 from __future__ import annotations
 
+import base64
 import json
 
 import numpy as np
 import pytest
 
-from .browser import choose, look, open_page, project_to_pixel, screenshot, tab_session, wait_for, wait_frames
+from .browser import (
+    ARTIFACTS,
+    choose,
+    look,
+    open_page,
+    project_to_pixel,
+    screenshot,
+    tab_session,
+    wait_for,
+    wait_frames,
+)
 from .program_parsers import parse_urscript
 
 
@@ -37,7 +48,8 @@ function poll() {
     Object.assign(t, { mountedAt: info.render.frame, robotAtMount: robot });
   }
   if (t.mountedAt !== undefined && t.drawn === undefined && info.render.frame > t.mountedAt) {
-    Object.assign(t, { drawn: info.render.frame, triangles: info.render.triangles, robotAtDrawn: robot, tabsAtDrawn: tabs });
+    const png = m.canvas.toDataURL("image/png"); // the frame as drawn (the canvas keeps its buffer)
+    Object.assign(t, { drawn: info.render.frame, triangles: info.render.triangles, robotAtDrawn: robot, tabsAtDrawn: tabs, png });
   }
 }
 setInterval(poll, 1);
@@ -57,6 +69,8 @@ def test_a_page_draws_the_cell_with_its_panels_before_the_robot_and_paths_arrive
             "!!window.__viserMutable.nodeRefFromName['/paths/seam/targets']"
         )
         order = page.evaluate("window.__order")
+        ARTIFACTS.mkdir(exist_ok=True)
+        (ARTIFACTS / "02_first_frame_the_cell.png").write_bytes(base64.b64decode(order.pop("png").split(",")[1]))
         assert order["robotAtMount"] is False and order["robotAtDrawn"] is False, order
         assert order["triangles"] >= len(workpiece.faces), order  # that frame drew the cell
         wait_for(lambda: studio.replay.answered >= 1, what="the page's answers to both reads")
