@@ -118,7 +118,8 @@ class PictureFirst:
                     break
                 finally:
                     self._waiting.pop(request, None)
-            self.answered += answers == 2
+            if answers == 2:
+                self.answered += 1
             for start in range(0, len(rest), self.window):
                 yield rest[start : start + self.window]
             self.sent += 1  # resumed once the producer has sent the last window
@@ -140,7 +141,8 @@ def picture_first(server: Any, patience: float = 2.0) -> PictureFirst | None:
     params = list(inspect.signature(plain).parameters) if callable(plain) else []
     if params != ["client_id", "backlog_done_message"] or not isinstance(window, int):
         log.warning(
-            "this viser's replay is not the one expected; the cell and the panels are not sent ahead of the rest of the scene"
+            "this viser's replay is not the one expected; "
+            "the cell and the panels are not sent ahead of the rest of the scene"
         )
         return None
     return PictureFirst(websock, patience, window)

@@ -52,7 +52,8 @@ class Studio:
         with serve_guarded(self.access):
             self.server = viser.ViserServer(host=host, port=port, label="cadpath studio")
         self.replay = picture_first(self.server)
-        """A page that connects gets the picture of the cell before the panels (see :mod:`.replay`)."""
+        """A page that connects gets the cell and the panels before the robot and the paths (see
+        :mod:`.replay`); None where this viser's replay differs from the one it was written for."""
         limit_uploads(self.server, MAX_UPLOAD, self._refuse_upload)
         self.server.gui.configure_theme(control_width="large", dark_mode=False)
         self.status_text = "Ready."
