@@ -124,6 +124,25 @@ def test_a_page_that_never_answers_gets_the_rest_after_the_patience(studio):
         page.ws.close()
 
 
+def test_a_page_closed_before_answering_leaves_nothing_waiting(studio):
+    studio.replay.patience = 10 * WAIT
+    page = Page(studio.server.get_port())
+    page.batch()
+    page.ws.close()  # the tab closed while the cell was loading
+    wait_for(lambda: not studio.replay._waiting, what="the unanswered read to be dropped")
+    wait_for(lambda: not studio.server._websock_server._broadcast_buffer.generator_cursors, what="its replay to end")
+    again = Page(studio.server.get_port())  # the next page is served as ever
+    try:
+        for reply in answers(again.batch()):
+            again.ws.send(reply)
+        for reply in answers(again.batch()):
+            again.ws.send(reply)
+        assert again.until_replayed()[-1]["type"] == "ReplayDoneMessage"
+        assert (studio.replay.connections, studio.replay.answered) == (2, 1)
+    finally:
+        again.ws.close()
+
+
 def test_live_updates_after_the_replay_still_arrive(studio):
     page = Page(studio.server.get_port())
     try:
