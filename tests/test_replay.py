@@ -90,8 +90,11 @@ def test_a_page_gets_the_rest_of_the_scene_only_after_answering_both_reads(studi
         assert any(m["type"] == "MeshMessage" and name(m) == "/cell/workpiece" for m in first)
         assert any(m["type"] == "GuiTabGroupMessage" for m in first)
         assert not any(under(m, "/robot", "/paths") for m in first)
-        with pytest.raises(TimeoutError):  # unanswered: nothing more comes
-            page.batch(timeout=0.5)
+        # unanswered: the server waits on the read, and nothing more has come
+        wait_for(lambda: len(studio.replay._waiting) == 1, what="the server to wait on the first read")
+        with pytest.raises(TimeoutError):
+            page.batch(timeout=0)  # only what has already arrived
+        assert studio.replay.sent == 0
         for reply in answers(first):
             page.ws.send(reply)
         second = page.batch()
